@@ -1,0 +1,18 @@
+# granular: the paper's DEM stress analysis as a workflow (DESIGN.md, "Data flow").
+# `snakemake -c all` runs every scene of config/config.yaml; `--configfile config/smoke.yaml`
+# runs the tiny CI scene.
+from snakemake.utils import min_version
+
+min_version("9.0")
+
+
+configfile: "config/config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/simulate.smk"
+
+
+rule all:
+    input:
+        all_targets(),

@@ -1,0 +1,81 @@
+"""Command line: ``granular run SCENE.yaml --stage settle --out settled.nc`` and friends.
+
+Progress of a long run (simulated time, steps per second, kinetic energy) goes to the terminal
+and, with ``--log FILE``, to a log file as well. Errors in the scene or in an input file are
+reported in one line naming the key or file, with exit status 2; a run stopped by the guard or
+by settling's time limit exits with status 1 and keeps its last good state.
+"""
+
+import argparse
+import logging
+import sys
+
+from . import __version__, stages
+from .datasets import DatasetError
+from .scene import Scene, SceneError
+from .simulate import SimulationError
+from .timestep import TimeStepError
+
+log = logging.getLogger("granular")
+
+
+def _setup_logging(logfile, quiet, every):
+    fmt = logging.Formatter("%(asctime)s %(levelname)s %(message)s", "%H:%M:%S")
+    handlers = [logging.StreamHandler(sys.stderr)]
+    if logfile:
+        handlers.append(logging.FileHandler(logfile))
+    for h in handlers:
+        h.setFormatter(fmt)
+        log.addHandler(h)
+    log.setLevel(logging.WARNING if quiet else logging.INFO)
+
+
+def _run(args):
+    scene = Scene.from_yaml(args.scene)
+    if args.stage == "generate":
+        did = stages.run_generate(scene, args.out)
+    elif args.stage == "settle":
+        did = stages.run_settle(scene, args.out, initial=args.from_)
+    elif args.stage == "compact":
+        if not args.from_:
+            raise SceneError("--stage compact needs --from SETTLED.nc (a settled state)")
+        did = stages.run_compact(scene, args.from_, args.out)
+    else:
+        if args.duration is None or args.interval is None:
+            raise SceneError("--stage trajectory needs --duration S and --interval S")
+        did = stages.run_trajectory(scene, args.out, args.duration, args.interval,
+                                    initial=args.from_)
+    log.info("wrote %s (dataset_id %s)", args.out, did)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="granular", description=__doc__.splitlines()[0])
+    p.add_argument("--version", action="version", version=f"granular {__version__}")
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run one stage of a scene without Snakemake")
+    r.add_argument("scene", help="scene YAML file")
+    r.add_argument("--stage", choices=["generate", "settle", "compact", "trajectory"],
+                   default="settle")
+    r.add_argument("--out", required=True, help="output netCDF file")
+    r.add_argument("--from", dest="from_", help="input state file (initial/settled)")
+    r.add_argument("--duration", type=float, help="trajectory: simulated time (s)")
+    r.add_argument("--interval", type=float, help="trajectory: sampling interval (s)")
+    r.add_argument("--log", help="also write progress to this log file")
+    r.add_argument("--progress-every", type=float, default=5.0,
+                   help="seconds of wall time between progress lines")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    args = p.parse_args(argv)
+    _setup_logging(args.log, args.quiet, args.progress_every)
+    try:
+        _run(args)
+    except (SceneError, TimeStepError, DatasetError) as err:
+        log.error("%s", err)
+        return 2
+    except SimulationError as err:
+        log.error("%s", err)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,356 @@
+"""Contact forces of the paper's visco-elastic model (Eq. 5) and their torques (Eq. 4).
+
+Units: SI throughout (m, kg, s, N, N m). Sign conventions, used everywhere in the package:
+
+- For a pair (i, j) with i < j the unit normal ``n = (x_i - x_j)/|x_i - x_j|`` points from j
+  to i; the overlap ``h = R_i + R_j - |x_i - x_j|`` is positive in contact.
+- ``F`` is the force on i from j; j receives ``-F``. Torque on i is ``d_ci x F`` (Eq. 4),
+  with the lever ``d_ci = C - x_i`` from the centre to the contact point C.
+- The contact point of a pair is the middle of the overlap, ``C = x_i - (R_i - h/2) n``.
+  Against a rigid plane wall the whole overlap belongs to the particle, so C is the foot of
+  the perpendicular on the wall plane, ``C = x_i - (R_i - h) n``, with n the wall's inward
+  normal (from the wall to the particle). This departs from a literal ``R_i - h/2`` so that the
+  whole-box average of Eq. 1 meets the wall reactions on the wall planes (README, "Design").
+- Walls are planes ``n_w . x = d_w`` with inward unit normal ``n_w``; a wall is the ``j`` side
+  of its contacts with ``R_ij = R_i`` and ``m_ij = m_i``. ``wall_force`` accumulates the force
+  the particles exert on each wall (``-F`` of each wall contact).
+
+The law (DESIGN.md, "Physics", resolving Eq. 5):
+
+    F_n^e  = (2/3) E/(1-nu^2) R_ij^(2-alpha) h^alpha n        alpha = 1 (Hooke) or 3/2 (Hertz)
+    F_n^v  = -gamma_n m_ij v_n
+    F_t^st = -(8/3) G sqrt(R_ij h)/(2-nu) xi - gamma_t m_ij v_t,    xi = int v_t dt
+    |F_t|  = min(|F_t^st|, mu |F_n^e + F_n^v|)
+
+``xi`` is kept per contact, turned into the current tangent plane each step (its length kept),
+and rescaled while sliding so that the spring alone stays at the Coulomb cap. A contact ends
+when ``h`` returns to zero; the normal force may pull briefly before that (the linear
+spring-dashpot's classical rule, which gives ``e = exp(-gamma_n t_c/2)``).
+
+The kernels are numba functions over structure-of-arrays inputs. ``forces_frictional`` is
+the general law; ``forces_frictionless`` is the same law with ``mu = 0`` and no tangential
+history, rotation or torque, which a frictionless scene does not need. Both give the same
+forces (bit for bit) for ``mu = 0``.
+"""
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def normal_elastic(kn_coef, hertz, r_ij, h):
+    """Magnitude of F_n^e (N) for overlap ``h`` (m): ``kn_coef R_ij^(2-alpha) h^alpha``."""
+    if hertz:
+        return kn_coef * np.sqrt(r_ij * h) * h
+    return kn_coef * r_ij * h
+
+
+@njit(cache=True)
+def _tangential(kt_coef, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz,
+                vtx, vty, vtz, x0, x1, x2, hist_dt):
+    """Tangential force and updated history of one contact.
+
+    ``fn`` is the signed normal force along n (N); ``v_t`` (m/s) the tangential relative
+    velocity; ``x0..x2`` the stored tangential displacement xi (m). Returns
+    ``(ftx, fty, ftz, xi0, xi1, xi2)``.
+    """
+    # turn the stored displacement into the current tangent plane, keeping its length
+    xn = x0 * nx + x1 * ny + x2 * nz
+    p0 = x0 - xn * nx
+    p1 = x1 - xn * ny
+    p2 = x2 - xn * nz
+    old2 = x0 * x0 + x1 * x1 + x2 * x2
+    new2 = p0 * p0 + p1 * p1 + p2 * p2
+    if new2 > 0.0 and new2 != old2:
+        s = np.sqrt(old2 / new2)
+        p0 *= s
+        p1 *= s
+        p2 *= s
+    p0 += vtx * hist_dt
+    p1 += vty * hist_dt
+    p2 += vtz * hist_dt
+    kt = kt_coef * np.sqrt(r_ij * h)
+    ct = gamma_t * m_ij
+    ftx = -kt * p0 - ct * vtx
+    fty = -kt * p1 - ct * vty
+    ftz = -kt * p2 - ct * vtz
+    cap = mu * abs(fn)
+    ft2 = ftx * ftx + fty * fty + ftz * ftz
+    if ft2 > cap * cap:
+        # sliding: Coulomb cap, and the spring is held at the cap so xi stays bounded
+        if ft2 > 0.0:
+            s = cap / np.sqrt(ft2)
+            ftx *= s
+            fty *= s
+            ftz *= s
+        sp = kt * np.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+        if sp > cap:
+            s = cap / sp
+            p0 *= s
+            p1 *= s
+            p2 *= s
+    return ftx, fty, ftz, p0, p1, p2
+
+
+@njit(cache=True)
+def forces_frictional(pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
+                      w_normal, w_offset, w_vel, xi_wall,
+                      kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt,
+                      force, torque, wall_force, update_history,
+                      rec_first, rec_second, rec_force, rec_point, rec_xi):
+    """Accumulate contact forces (N) and torques (N m) of the general law.
+
+    ``force``, ``torque`` (N,3) and ``wall_force`` (W,3) are added to, not reset. The
+    tangential history ``xi_pair`` (P,3) and ``xi_wall`` (N,W,3) is advanced by
+    ``hist_dt`` and written back when ``update_history``. When ``rec_first`` has room the
+    contacts are also recorded: first, second (``-1-w`` for wall w of this list), force on
+    first, contact point, xi. Returns ``(n_recorded, max_overlap_ratio, particle_of_max)``
+    where the ratio is h over the smaller radius.
+    """
+    n = pos.shape[0]
+    n_walls = w_offset.shape[0]
+    record = rec_first.shape[0] > 0
+    n_rec = 0
+    worst = 0.0
+    worst_p = -1
+    for i in range(n):
+        ri = radius[i]
+        mi = mass[i]
+        for k in range(nl_start[i], nl_start[i + 1]):
+            j = nl_j[k]
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            dz = pos[i, 2] - pos[j, 2]
+            rj = radius[j]
+            rsum = ri + rj
+            d2 = dx * dx + dy * dy + dz * dz
+            if d2 >= rsum * rsum:
+                if update_history:
+                    xi_pair[k, 0] = 0.0
+                    xi_pair[k, 1] = 0.0
+                    xi_pair[k, 2] = 0.0
+                continue
+            d = np.sqrt(d2)
+            h = rsum - d
+            nx = dx / d
+            ny = dy / d
+            nz = dz / d
+            mj = mass[j]
+            r_ij = ri * rj / rsum
+            m_ij = mi * mj / (mi + mj)
+            li = -(ri - 0.5 * h)       # lever of i along n
+            lj = rj - 0.5 * h          # lever of j along n
+            # contact velocities v + w x d_c, with d_c = l n
+            vix = vel[i, 0] + li * (omega[i, 1] * nz - omega[i, 2] * ny)
+            viy = vel[i, 1] + li * (omega[i, 2] * nx - omega[i, 0] * nz)
+            viz = vel[i, 2] + li * (omega[i, 0] * ny - omega[i, 1] * nx)
+            vjx = vel[j, 0] + lj * (omega[j, 1] * nz - omega[j, 2] * ny)
+            vjy = vel[j, 1] + lj * (omega[j, 2] * nx - omega[j, 0] * nz)
+            vjz = vel[j, 2] + lj * (omega[j, 0] * ny - omega[j, 1] * nx)
+            vx = vix - vjx
+            vy = viy - vjy
+            vz = viz - vjz
+            vn = vx * nx + vy * ny + vz * nz
+            fn = normal_elastic(kn_coef, hertz, r_ij, h) - gamma_n * m_ij * vn
+            ftx, fty, ftz, x0, x1, x2 = _tangential(
+                kt_coef, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz,
+                vx - vn * nx, vy - vn * ny, vz - vn * nz,
+                xi_pair[k, 0], xi_pair[k, 1], xi_pair[k, 2], hist_dt)
+            if update_history:
+                xi_pair[k, 0] = x0
+                xi_pair[k, 1] = x1
+                xi_pair[k, 2] = x2
+            fx = fn * nx + ftx
+            fy = fn * ny + fty
+            fz = fn * nz + ftz
+            force[i, 0] += fx
+            force[i, 1] += fy
+            force[i, 2] += fz
+            force[j, 0] -= fx
+            force[j, 1] -= fy
+            force[j, 2] -= fz
+            # d_ci x F = li n x F_t (the normal part has no moment); d_cj x (-F) = -lj n x F_t
+            cx = ny * ftz - nz * fty
+            cy = nz * ftx - nx * ftz
+            cz = nx * fty - ny * ftx
+            torque[i, 0] += li * cx
+            torque[i, 1] += li * cy
+            torque[i, 2] += li * cz
+            torque[j, 0] -= lj * cx
+            torque[j, 1] -= lj * cy
+            torque[j, 2] -= lj * cz
+            ratio = h / min(ri, rj)
+            if ratio > worst:
+                worst = ratio
+                worst_p = i
+            if record:
+                rec_first[n_rec] = i
+                rec_second[n_rec] = j
+                rec_force[n_rec, 0] = fx
+                rec_force[n_rec, 1] = fy
+                rec_force[n_rec, 2] = fz
+                rec_point[n_rec, 0] = pos[i, 0] + li * nx
+                rec_point[n_rec, 1] = pos[i, 1] + li * ny
+                rec_point[n_rec, 2] = pos[i, 2] + li * nz
+                rec_xi[n_rec, 0] = x0
+                rec_xi[n_rec, 1] = x1
+                rec_xi[n_rec, 2] = x2
+                n_rec += 1
+        for w in range(n_walls):
+            nx = w_normal[w, 0]
+            ny = w_normal[w, 1]
+            nz = w_normal[w, 2]
+            dist = pos[i, 0] * nx + pos[i, 1] * ny + pos[i, 2] * nz - w_offset[w]
+            h = ri - dist
+            if h <= 0.0:
+                if update_history:
+                    xi_wall[i, w, 0] = 0.0
+                    xi_wall[i, w, 1] = 0.0
+                    xi_wall[i, w, 2] = 0.0
+                continue
+            li = -dist                 # lever to the wall plane along n
+            vx = vel[i, 0] + li * (omega[i, 1] * nz - omega[i, 2] * ny) - w_vel[w, 0]
+            vy = vel[i, 1] + li * (omega[i, 2] * nx - omega[i, 0] * nz) - w_vel[w, 1]
+            vz = vel[i, 2] + li * (omega[i, 0] * ny - omega[i, 1] * nx) - w_vel[w, 2]
+            vn = vx * nx + vy * ny + vz * nz
+            fn = normal_elastic(kn_coef, hertz, ri, h) - gamma_n * mi * vn
+            ftx, fty, ftz, x0, x1, x2 = _tangential(
+                kt_coef, gamma_t, mu, ri, mi, h, fn, nx, ny, nz,
+                vx - vn * nx, vy - vn * ny, vz - vn * nz,
+                xi_wall[i, w, 0], xi_wall[i, w, 1], xi_wall[i, w, 2], hist_dt)
+            if update_history:
+                xi_wall[i, w, 0] = x0
+                xi_wall[i, w, 1] = x1
+                xi_wall[i, w, 2] = x2
+            fx = fn * nx + ftx
+            fy = fn * ny + fty
+            fz = fn * nz + ftz
+            force[i, 0] += fx
+            force[i, 1] += fy
+            force[i, 2] += fz
+            wall_force[w, 0] -= fx
+            wall_force[w, 1] -= fy
+            wall_force[w, 2] -= fz
+            torque[i, 0] += li * (ny * ftz - nz * fty)
+            torque[i, 1] += li * (nz * ftx - nx * ftz)
+            torque[i, 2] += li * (nx * fty - ny * ftx)
+            ratio = h / ri
+            if ratio > worst:
+                worst = ratio
+                worst_p = i
+            if record:
+                rec_first[n_rec] = i
+                rec_second[n_rec] = -1 - w
+                rec_force[n_rec, 0] = fx
+                rec_force[n_rec, 1] = fy
+                rec_force[n_rec, 2] = fz
+                rec_point[n_rec, 0] = pos[i, 0] + li * nx
+                rec_point[n_rec, 1] = pos[i, 1] + li * ny
+                rec_point[n_rec, 2] = pos[i, 2] + li * nz
+                rec_xi[n_rec, 0] = x0
+                rec_xi[n_rec, 1] = x1
+                rec_xi[n_rec, 2] = x2
+                n_rec += 1
+    return n_rec, worst, worst_p
+
+
+@njit(cache=True)
+def forces_frictionless(pos, vel, radius, mass, nl_start, nl_j,
+                        w_normal, w_offset, w_vel,
+                        kn_coef, hertz, gamma_n, force, wall_force,
+                        rec_first, rec_second, rec_force, rec_point):
+    """Accumulate the normal contact forces (N) of a frictionless scene (mu = 0).
+
+    The law of :func:`forces_frictional` without tangential force, history, rotation or
+    torque; same arguments and records where they apply. Returns
+    ``(n_recorded, max_overlap_ratio, particle_of_max)``.
+    """
+    n = pos.shape[0]
+    n_walls = w_offset.shape[0]
+    record = rec_first.shape[0] > 0
+    n_rec = 0
+    worst = 0.0
+    worst_p = -1
+    for i in range(n):
+        ri = radius[i]
+        mi = mass[i]
+        for k in range(nl_start[i], nl_start[i + 1]):
+            j = nl_j[k]
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            dz = pos[i, 2] - pos[j, 2]
+            rj = radius[j]
+            rsum = ri + rj
+            d2 = dx * dx + dy * dy + dz * dz
+            if d2 >= rsum * rsum:
+                continue
+            d = np.sqrt(d2)
+            h = rsum - d
+            nx = dx / d
+            ny = dy / d
+            nz = dz / d
+            mj = mass[j]
+            r_ij = ri * rj / rsum
+            m_ij = mi * mj / (mi + mj)
+            vn = ((vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny
+                  + (vel[i, 2] - vel[j, 2]) * nz)
+            fn = normal_elastic(kn_coef, hertz, r_ij, h) - gamma_n * m_ij * vn
+            fx = fn * nx
+            fy = fn * ny
+            fz = fn * nz
+            force[i, 0] += fx
+            force[i, 1] += fy
+            force[i, 2] += fz
+            force[j, 0] -= fx
+            force[j, 1] -= fy
+            force[j, 2] -= fz
+            ratio = h / min(ri, rj)
+            if ratio > worst:
+                worst = ratio
+                worst_p = i
+            if record:
+                li = -(ri - 0.5 * h)
+                rec_first[n_rec] = i
+                rec_second[n_rec] = j
+                rec_force[n_rec, 0] = fx
+                rec_force[n_rec, 1] = fy
+                rec_force[n_rec, 2] = fz
+                rec_point[n_rec, 0] = pos[i, 0] + li * nx
+                rec_point[n_rec, 1] = pos[i, 1] + li * ny
+                rec_point[n_rec, 2] = pos[i, 2] + li * nz
+                n_rec += 1
+        for w in range(n_walls):
+            nx = w_normal[w, 0]
+            ny = w_normal[w, 1]
+            nz = w_normal[w, 2]
+            dist = pos[i, 0] * nx + pos[i, 1] * ny + pos[i, 2] * nz - w_offset[w]
+            h = ri - dist
+            if h <= 0.0:
+                continue
+            vn = ((vel[i, 0] - w_vel[w, 0]) * nx + (vel[i, 1] - w_vel[w, 1]) * ny
+                  + (vel[i, 2] - w_vel[w, 2]) * nz)
+            fn = normal_elastic(kn_coef, hertz, ri, h) - gamma_n * mi * vn
+            fx = fn * nx
+            fy = fn * ny
+            fz = fn * nz
+            force[i, 0] += fx
+            force[i, 1] += fy
+            force[i, 2] += fz
+            wall_force[w, 0] -= fx
+            wall_force[w, 1] -= fy
+            wall_force[w, 2] -= fz
+            ratio = h / ri
+            if ratio > worst:
+                worst = ratio
+                worst_p = i
+            if record:
+                rec_first[n_rec] = i
+                rec_second[n_rec] = -1 - w
+                rec_force[n_rec, 0] = fx
+                rec_force[n_rec, 1] = fy
+                rec_force[n_rec, 2] = fz
+                rec_point[n_rec, 0] = pos[i, 0] - dist * nx
+                rec_point[n_rec, 1] = pos[i, 1] - dist * ny
+                rec_point[n_rec, 2] = pos[i, 2] - dist * nz
+                n_rec += 1
+    return n_rec, worst, worst_p

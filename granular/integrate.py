@@ -1,0 +1,204 @@
+"""Time integration of Eqs. 3-4: 5th-order Gear predictor-corrector and velocity Verlet.
+
+Units: SI. State arrays are unscaled derivatives, shape (N, 3): position x (m), velocity v,
+acceleration a, and for Gear d3, d4, d5 (the 3rd to 5th time derivatives); rotation keeps the
+angular velocity w (rad/s), angular acceleration and, for Gear, its 2nd-4th derivatives.
+Orientation is not integrated: a sphere's forces do not depend on it.
+
+Gear-5 (REFERENCE.md; Allen & Tildesley App. E): Taylor predictor, forces at the predicted
+positions *and velocities*, then with ``Da = a(forces) - a(pred)`` the scaled corrector
+``y_k += c_k dt^2/2 Da``, ``c = (3/16, 251/360, 1, 11/18, 1/6, 1/60)``, written here on the
+unscaled derivatives. The rotation runs the same scheme one order down (w is the first
+derivative of the rotation vector).
+
+Velocity Verlet: ``v += a dt/2; x += v dt``; forces at the new positions with the half-step
+velocities (the usual choice for velocity-dependent DEM forces, as in LIGGGHTS); ``v += a dt/2``.
+
+:func:`advance` runs many steps in one compiled loop and returns early when the neighbour
+list must be rebuilt or the guard trips; the Python side (:mod:`granular.simulate`) does the
+rebuild, sampling and bookkeeping between calls.
+"""
+
+import numpy as np
+from numba import njit
+
+from .contact import forces_frictional, forces_frictionless
+from .neighbours import needs_rebuild
+from .timestep import GEAR5_CORRECTOR
+
+GEAR5, VERLET = 0, 1
+SCHEMES = {"gear5": GEAR5, "verlet": VERLET}
+
+# advance() status codes
+DONE, REBUILD, OVERLAP, NONFINITE = 0, 1, 2, 3
+
+_C0, _C1, _C2, _C3, _C4, _C5 = GEAR5_CORRECTOR
+
+
+@njit(cache=True)
+def _gear_predict(x, v, a, d3, d4, d5, dt):
+    # flat loops over the contiguous (N, 3) arrays vectorise
+    x, v, a, d3, d4, d5 = (x.reshape(-1), v.reshape(-1), a.reshape(-1), d3.reshape(-1),
+                           d4.reshape(-1), d5.reshape(-1))
+    h2 = dt * dt / 2.0
+    h3 = h2 * dt / 3.0
+    h4 = h3 * dt / 4.0
+    h5 = h4 * dt / 5.0
+    for k in range(v.shape[0]):
+        x[k] += dt * v[k] + h2 * a[k] + h3 * d3[k] + h4 * d4[k] + h5 * d5[k]
+        v[k] += dt * a[k] + h2 * d3[k] + h3 * d4[k] + h4 * d5[k]
+        a[k] += dt * d3[k] + h2 * d4[k] + h3 * d5[k]
+        d3[k] += dt * d4[k] + h2 * d5[k]
+        d4[k] += dt * d5[k]
+
+
+@njit(cache=True)
+def _gear_predict_rot(w, al, o3, o4, o5, dt):
+    w, al, o3, o4, o5 = w.reshape(-1), al.reshape(-1), o3.reshape(-1), o4.reshape(-1), o5.reshape(-1)
+    h2 = dt * dt / 2.0
+    h3 = h2 * dt / 3.0
+    h4 = h3 * dt / 4.0
+    for k in range(w.shape[0]):
+        w[k] += dt * al[k] + h2 * o3[k] + h3 * o4[k] + h4 * o5[k]
+        al[k] += dt * o3[k] + h2 * o4[k] + h3 * o5[k]
+        o3[k] += dt * o4[k] + h2 * o5[k]
+        o4[k] += dt * o5[k]
+
+
+@njit(cache=True)
+def _gear_correct(x, v, a, d3, d4, d5, force, inv_mass, gravity, dt):
+    """Correct with the new accelerations ``F/m + g``; also the ones of rotation when given
+    torque and inverse inertia instead (``x`` is then empty: pass w for v)."""
+    cx = _C0 * dt * dt / 2.0
+    cv = _C1 * dt / 2.0
+    c3 = 3.0 * _C3 / dt
+    c4 = 12.0 * _C4 / (dt * dt)
+    c5 = 60.0 * _C5 / (dt * dt * dt)
+    has_x = x.shape[0] > 0
+    for i in range(v.shape[0]):
+        for d in range(3):
+            da = force[i, d] * inv_mass[i] + gravity[d] - a[i, d]
+            if has_x:
+                x[i, d] += cx * da
+            v[i, d] += cv * da
+            a[i, d] += da
+            d3[i, d] += c3 * da
+            d4[i, d] += c4 * da
+            d5[i, d] += c5 * da
+
+
+@njit(cache=True)
+def _half_kick(v, a, dt):
+    h = 0.5 * dt
+    for i in range(v.shape[0]):
+        for d in range(3):
+            v[i, d] += h * a[i, d]
+
+
+@njit(cache=True)
+def _drift(x, v, dt):
+    for i in range(x.shape[0]):
+        for d in range(3):
+            x[i, d] += dt * v[i, d]
+
+
+@njit(cache=True)
+def _set_acceleration(a, force, inv_mass, gravity):
+    for i in range(a.shape[0]):
+        for d in range(3):
+            a[i, d] = force[i, d] * inv_mass[i] + gravity[d]
+
+
+@njit(cache=True)
+def kinetic_energy(vel, omega, mass, inertia):
+    """Translational plus rotational kinetic energy (J)."""
+    e = 0.0
+    for i in range(vel.shape[0]):
+        e += mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
+        e += inertia[i] * (omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2)
+    return 0.5 * e
+
+
+@njit(cache=True)
+def evaluate(frictional, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
+             w_normal, w_offset, w_vel, xi_wall,
+             kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt, update_history,
+             force, torque, wall_force,
+             rec_first, rec_second, rec_force, rec_point, rec_xi):
+    """Reset and fill ``force``, ``torque``, ``wall_force`` at the given state.
+
+    Returns ``(n_recorded, max_overlap_ratio, particle_of_max)`` as the contact kernels do.
+    """
+    force[:] = 0.0
+    torque[:] = 0.0
+    wall_force[:] = 0.0
+    if frictional:
+        return forces_frictional(pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
+                                 w_normal, w_offset, w_vel, xi_wall,
+                                 kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt,
+                                 force, torque, wall_force, update_history,
+                                 rec_first, rec_second, rec_force, rec_point, rec_xi)
+    return forces_frictionless(pos, vel, radius, mass, nl_start, nl_j,
+                               w_normal, w_offset, w_vel, kn_coef, hertz, gamma_n,
+                               force, wall_force, rec_first, rec_second, rec_force, rec_point)
+
+
+@njit(cache=True)
+def advance(n_steps, scheme, frictional, dt, step0,
+            pos, vel, acc, d3, d4, d5, omega, alpha, o3, o4, o5,
+            radius, mass, inv_mass, inertia, inv_inertia, gravity,
+            nl_start, nl_j, xi_pair, nl_ref, skin,
+            w_normal, w_offset0, w_speed, w_vel, w_offset, xi_wall, wall_force,
+            kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, max_overlap,
+            force, torque):
+    """Advance up to ``n_steps`` steps of ``dt`` (s) in place.
+
+    Wall ``w`` sits at ``w_offset0[w] + w_speed[w] * t`` with ``t = (step0 + k) dt`` the
+    stage time, so a resumed run puts walls exactly where an uninterrupted one does. Returns
+    ``(steps_done, status, max_overlap_ratio, particle, kinetic_energy)``; status is DONE,
+    REBUILD (list must be rebuilt before the next step), OVERLAP or NONFINITE (the guard:
+    the state is that after the offending step).
+    """
+    zero_gravity = np.zeros(3)
+    no_int = np.zeros(0, dtype=np.int64)   # no contact records while stepping
+    no_vec = np.zeros((0, 3))
+    worst = 0.0
+    worst_p = -1
+    ke = 0.0
+    for k in range(n_steps):
+        t_next = (step0 + k + 1) * dt
+        for w in range(w_offset.shape[0]):
+            w_offset[w] = w_offset0[w] + w_speed[w] * t_next
+        if scheme == GEAR5:
+            _gear_predict(pos, vel, acc, d3, d4, d5, dt)
+            if frictional:
+                _gear_predict_rot(omega, alpha, o3, o4, o5, dt)
+        else:
+            _half_kick(vel, acc, dt)
+            _drift(pos, vel, dt)
+            if frictional:
+                _half_kick(omega, alpha, dt)
+        _, worst, worst_p = evaluate(
+            frictional, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
+            w_normal, w_offset, w_vel, xi_wall,
+            kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, dt, True,
+            force, torque, wall_force, no_int, no_int, no_vec, no_vec, no_vec)
+        if scheme == GEAR5:
+            _gear_correct(pos, vel, acc, d3, d4, d5, force, inv_mass, gravity, dt)
+            if frictional:
+                _gear_correct(no_vec, omega, alpha, o3, o4, o5, torque, inv_inertia,
+                              zero_gravity, dt)
+        else:
+            _set_acceleration(acc, force, inv_mass, gravity)
+            _half_kick(vel, acc, dt)
+            if frictional:
+                _set_acceleration(alpha, torque, inv_inertia, zero_gravity)
+                _half_kick(omega, alpha, dt)
+        ke = kinetic_energy(vel, omega, mass, inertia)
+        if not np.isfinite(ke):
+            return k + 1, NONFINITE, worst, worst_p, ke
+        if worst > max_overlap:
+            return k + 1, OVERLAP, worst, worst_p, ke
+        if needs_rebuild(pos, nl_ref, vel, dt, skin):
+            return k + 1, REBUILD, worst, worst_p, ke
+    return n_steps, DONE, worst, worst_p, ke

@@ -1,0 +1,134 @@
+"""Contact search: Verlet neighbour lists built in O(N) from a cell list.
+
+Units: metres. A list holds every pair (i, j), i < j, whose surfaces are closer than the skin
+``s``: ``|x_i - x_j| < R_i + R_j + s``. It stays valid while no particle has moved more than
+``s/2`` since it was built, so it is rebuilt only then (``needs_rebuild``).
+
+Layout (compressed rows, sorted): the partners of particle i are ``nl_j[nl_start[i]:
+nl_start[i+1]]`` in increasing order. Sorted rows let :func:`carry_history` hand each
+surviving pair its tangential displacement in one merge pass when the list is rebuilt.
+"""
+
+import numpy as np
+from numba import njit
+
+# Cells are never more than this many per particle (plus a floor): a few particles flying far
+# apart must not allocate a huge empty grid.
+_CELLS_PER_PARTICLE = 8
+_MIN_CELLS = 4096
+
+
+@njit(cache=True)
+def build(pos, radius, skin):
+    """Build the Verlet list. Returns ``(nl_start (N+1,) int64, nl_j (P,) int64)``."""
+    n = pos.shape[0]
+    nl_start = np.zeros(n + 1, dtype=np.int64)
+    if n < 2:
+        return nl_start, np.zeros(0, dtype=np.int64)
+    rmax = radius.max()
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for d in range(3):
+        lo[d] = pos[:, d].min()
+        hi[d] = pos[:, d].max()
+    cell = 2.0 * rmax + skin
+    limit = max(_CELLS_PER_PARTICLE * n, _MIN_CELLS)
+    while True:
+        dims = np.empty(3, dtype=np.int64)
+        total = 1
+        for d in range(3):
+            dims[d] = int((hi[d] - lo[d]) / cell) + 1
+            total *= dims[d]
+        if total <= limit:
+            break
+        cell *= 1.5
+    head = -np.ones(total, dtype=np.int64)
+    nxt = np.empty(n, dtype=np.int64)
+    cid = np.empty((n, 3), dtype=np.int64)
+    for i in range(n):
+        c = 0
+        for d in range(3):
+            k = int((pos[i, d] - lo[d]) / cell)
+            if k >= dims[d]:
+                k = dims[d] - 1
+            cid[i, d] = k
+        c = (cid[i, 0] * dims[1] + cid[i, 1]) * dims[2] + cid[i, 2]
+        nxt[i] = head[c]
+        head[c] = i
+    cap = 8 * n + 16
+    nl_j = np.empty(cap, dtype=np.int64)
+    row = np.empty(n, dtype=np.int64)
+    m = 0
+    for i in range(n):
+        nrow = 0
+        for a in range(max(cid[i, 0] - 1, 0), min(cid[i, 0] + 2, dims[0])):
+            for b in range(max(cid[i, 1] - 1, 0), min(cid[i, 1] + 2, dims[1])):
+                for e in range(max(cid[i, 2] - 1, 0), min(cid[i, 2] + 2, dims[2])):
+                    j = head[(a * dims[1] + b) * dims[2] + e]
+                    while j >= 0:
+                        if j > i:
+                            dx = pos[i, 0] - pos[j, 0]
+                            dy = pos[i, 1] - pos[j, 1]
+                            dz = pos[i, 2] - pos[j, 2]
+                            reach = radius[i] + radius[j] + skin
+                            if dx * dx + dy * dy + dz * dz < reach * reach:
+                                row[nrow] = j
+                                nrow += 1
+                        j = nxt[j]
+        # insertion sort: rows are short
+        for p in range(1, nrow):
+            v = row[p]
+            q = p - 1
+            while q >= 0 and row[q] > v:
+                row[q + 1] = row[q]
+                q -= 1
+            row[q + 1] = v
+        if m + nrow > cap:
+            cap = max(2 * cap, m + nrow)
+            grown = np.empty(cap, dtype=np.int64)
+            grown[:m] = nl_j[:m]
+            nl_j = grown
+        for p in range(nrow):
+            nl_j[m + p] = row[p]
+        m += nrow
+        nl_start[i + 1] = m
+    return nl_start, nl_j[:m].copy()
+
+
+@njit(cache=True)
+def carry_history(old_start, old_j, old_xi, new_start, new_j):
+    """Tangential displacements (P_new, 3) for a new list, taken from the old one.
+
+    A pair in both lists keeps its history; a new pair starts at zero. Pairs that left the
+    list were out of contact (the skin guarantees it), so nothing real is dropped.
+    """
+    n = new_start.shape[0] - 1
+    new_xi = np.zeros((new_j.shape[0], 3))
+    for i in range(n):
+        a = old_start[i]
+        a_end = old_start[i + 1]
+        for k in range(new_start[i], new_start[i + 1]):
+            j = new_j[k]
+            while a < a_end and old_j[a] < j:
+                a += 1
+            if a < a_end and old_j[a] == j:
+                new_xi[k, 0] = old_xi[a, 0]
+                new_xi[k, 1] = old_xi[a, 1]
+                new_xi[k, 2] = old_xi[a, 2]
+    return new_xi
+
+
+@njit(cache=True)
+def needs_rebuild(pos, ref, vel, dt, skin):
+    """True when some particle may pass ``skin/2`` from its position at the last build
+    within the next step (displacement so far plus two steps at its current speed)."""
+    half = 0.5 * skin
+    for i in range(pos.shape[0]):
+        dx = pos[i, 0] - ref[i, 0]
+        dy = pos[i, 1] - ref[i, 1]
+        dz = pos[i, 2] - ref[i, 2]
+        ahead = 2.0 * dt * np.sqrt(vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
+        lim = half - ahead
+        if lim <= 0.0 or dx * dx + dy * dy + dz * dz > lim * lim:
+            return True
+    return False

@@ -1,0 +1,456 @@
+"""The simulation engine and the paper's two stages: gravity settling and wall compaction.
+
+Units: SI (s, m, kg, N, J). Stage time starts at 0 in each stage; the state carried from one
+stage to the next is positions, velocities, angular velocities and the tangential
+displacements of the contacts; integrator derivatives are re-initialised from the forces at
+each stage start (``acc`` from the first force evaluation, higher ones zero), so a stage run
+from a file behaves exactly like one run straight after its predecessor.
+
+Walls are the box planes a scene lists (``box.walls``); see :mod:`granular.contact` for their
+normals and sign conventions. The compaction stage adds or moves the wall ``compact.wall`` so
+that it touches the outermost particle, and drives it at ``compact.velocity``.
+"""
+
+import logging
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import generate, neighbours
+from .integrate import (DONE, NONFINITE, OVERLAP, REBUILD, SCHEMES, advance, evaluate,
+                        kinetic_energy)
+from .scene import WALL_LABELS
+from .timestep import choose_dt, law_coefficients
+
+log = logging.getLogger("granular")
+
+_AXIS = {"x": 0, "y": 1, "z": 2}
+_DEFAULT_SKIN = 0.3   # of the largest radius: fewer rebuilds while particles fall fast
+
+
+class SimulationError(RuntimeError):
+    """A run that cannot go on; ``last_good`` is the state dict of the last good sample."""
+
+    def __init__(self, message, last_good=None):
+        super().__init__(message)
+        self.last_good = last_good
+
+
+class InstabilityError(SimulationError):
+    """The guard stopped a run (non-finite values or an excessive overlap)."""
+
+
+class SettleError(SimulationError):
+    """Settling did not reach the kinetic-energy threshold within ``settle.max_time``."""
+
+
+def wall_normal(label):
+    """Inward unit normal of a box wall label, e.g. ``z_min`` -> (0, 0, 1)."""
+    n = np.zeros(3)
+    n[_AXIS[label[0]]] = 1.0 if label.endswith("min") else -1.0
+    return n
+
+
+@dataclass
+class Walls:
+    """The walls of a run: labels, inward normals, plane offsets (``n . x = offset``) and
+    velocities (m/s). ``position`` is the wall's coordinate along its axis (m)."""
+    labels: list
+    position: np.ndarray
+    velocity: np.ndarray = None
+
+    def __post_init__(self):
+        self.position = np.asarray(self.position, dtype=float).copy()
+        n = len(self.labels)
+        self.velocity = (np.zeros((n, 3)) if self.velocity is None
+                         else np.asarray(self.velocity, dtype=float).reshape(n, 3).copy())
+        self.normal = np.array([wall_normal(lb) for lb in self.labels]).reshape(n, 3)
+        self.index = np.array([WALL_LABELS.index(lb) for lb in self.labels], dtype=np.int64)
+
+    @property
+    def offset(self):
+        sign = np.array([1.0 if lb.endswith("min") else -1.0 for lb in self.labels])
+        return sign * self.position
+
+    @property
+    def speed(self):
+        """Rate of change of each offset (m/s): ``n . v``."""
+        return np.einsum("wi,wi->w", self.normal, self.velocity) if len(self.labels) else np.zeros(0)
+
+    @classmethod
+    def of_scene(cls, scene):
+        labels = list(scene.box.walls)
+        return cls(labels, [scene.box.bound(lb) for lb in labels])
+
+
+@dataclass
+class Progress:
+    """Reports a long run's progress (simulated time, steps/s, kinetic energy) to the
+    ``granular`` logger every ``every`` wall-clock seconds."""
+    stage: str
+    n_particles: int
+    t_goal: float = None
+    every: float = 5.0
+    _start: float = field(default_factory=_time.perf_counter)
+    _last: float = 0.0
+    _steps0: int = 0
+
+    def update(self, t, steps, ke, force=False):
+        now = _time.perf_counter()
+        if not force and now - self._last < self.every:
+            return
+        rate = steps / max(now - self._start, 1e-9)
+        goal = f" of {self.t_goal:g}" if self.t_goal else ""
+        log.info("%s: t = %.4f s%s, %d steps, %.0f steps/s (%.2f M particle-steps/s), "
+                 "KE = %.4g J", self.stage, t, goal, steps, rate,
+                 rate * self.n_particles / 1e6, ke)
+        self._last = now
+
+
+class Engine:
+    """A DEM run over one scene: particles, walls, neighbour list and integrator state.
+
+    ``particles`` is a dict as made by :func:`granular.generate.particles` and may carry
+    ``contact_first``, ``contact_second``, ``tangential_displacement`` (the contacts of a
+    saved state, walls as ``-1-wall_index``) whose history is restored.
+    """
+
+    def __init__(self, scene, particles, walls=None, dt=None):
+        self.scene = scene
+        self.walls = walls if walls is not None else Walls.of_scene(scene)
+        c = lambda a: np.ascontiguousarray(a, dtype=float)   # noqa: E731
+        self.pos = c(particles["position"]).copy()
+        self.vel = c(particles["velocity"]).copy()
+        self.omega = c(particles["angular_velocity"]).copy()
+        self.radius = c(particles["radius"]).copy()
+        self.mass = c(particles["mass"]).copy()
+        n = len(self.radius)
+        self.n = n
+        self.inv_mass = 1.0 / self.mass
+        self.inertia = 0.4 * self.mass * self.radius ** 2
+        self.inv_inertia = 1.0 / self.inertia
+        self.gravity = np.array(scene.gravity, dtype=float)
+        self.frictional = bool(scene.frictional)
+        self.scheme = SCHEMES[scene.integrator.scheme]
+        self.kn_coef, self.kt_coef = law_coefficients(scene.material)
+        self.hertz = scene.contact.alpha == 1.5
+        if dt is None:
+            dt, self.time_scales = choose_dt(scene, self.pos, self.vel, self.radius, self.mass)
+        self.dt = float(dt)
+        self.skin = (scene.integrator.skin if scene.integrator.skin is not None
+                     else _DEFAULT_SKIN * float(self.radius.max()))
+        self.step = 0
+        self.ke = kinetic_energy(self.vel, self.omega, self.mass, self.inertia)
+        self.n_rebuilds = 0
+        self.max_overlap_seen = 0.0   # largest overlap / smaller radius met so far
+        z = lambda: np.zeros((n, 3))   # noqa: E731
+        self.acc, self.d3, self.d4, self.d5 = z(), z(), z(), z()
+        self.alpha, self.o3, self.o4, self.o5 = z(), z(), z(), z()
+        self.force, self.torque = z(), z()
+        self.nl_start, self.nl_j = np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        self.xi_pair = np.zeros((0, 3))
+        self._set_walls(self.walls)
+        self._rebuild()
+        if "contact_first" in particles:
+            self._restore_history(particles)
+        self._initial_forces()
+        self.last_good = self.state()
+
+    # -- set-up ------------------------------------------------------------------------
+    def _set_walls(self, walls):
+        self.walls = walls
+        nw = len(walls.labels)
+        self.w_normal = np.ascontiguousarray(walls.normal)
+        self.w_offset0 = np.ascontiguousarray(walls.offset)
+        self.w_offset = self.w_offset0.copy()
+        self.w_speed = np.ascontiguousarray(walls.speed)
+        self.w_vel = np.ascontiguousarray(walls.velocity)
+        self.wall_force = np.zeros((nw, 3))
+        old = getattr(self, "xi_wall", None)
+        self.xi_wall = np.zeros((self.n if self.frictional else 0, nw, 3))
+        if old is not None and old.size and self.frictional:
+            for w, lb in enumerate(walls.labels):
+                if lb in self._wall_labels_of_xi:
+                    self.xi_wall[:, w] = old[:, self._wall_labels_of_xi.index(lb)]
+        self._wall_labels_of_xi = list(walls.labels)
+
+    def _rebuild(self):
+        start, nbr = neighbours.build(self.pos, self.radius, self.skin)
+        if self.frictional:
+            self.xi_pair = neighbours.carry_history(self.nl_start, self.nl_j, self.xi_pair,
+                                                    start, nbr)
+        self.nl_start, self.nl_j = start, nbr
+        self.nl_ref = self.pos.copy()
+        self.n_rebuilds += 1
+
+    def _restore_history(self, particles):
+        if not self.frictional:
+            return
+        first = np.asarray(particles["contact_first"], dtype=np.int64)
+        second = np.asarray(particles["contact_second"], dtype=np.int64)
+        xi = np.asarray(particles["tangential_displacement"], dtype=float)
+        for a, b, x in zip(first, second, xi):
+            if b >= 0:
+                i, j = min(a, b), max(a, b)
+                row = self.nl_j[self.nl_start[i]:self.nl_start[i + 1]]
+                k = np.searchsorted(row, j)
+                if k < len(row) and row[k] == j:
+                    # xi is stored for the (first, second) orientation; the list keeps i < j
+                    self.xi_pair[self.nl_start[i] + k] = x if a == i else -x
+            else:
+                label = WALL_LABELS[-1 - b]
+                if label in self.walls.labels:
+                    self.xi_wall[a, self.walls.labels.index(label)] = x
+
+    def _initial_forces(self):
+        """Forces at the current state without advancing history: a (and the angular one)
+        from them, Gear's higher derivatives zero."""
+        self._evaluate()
+        self.acc[:] = self.force * self.inv_mass[:, None] + self.gravity
+        if self.frictional:
+            self.alpha[:] = self.torque * self.inv_inertia[:, None]
+        for a in (self.d3, self.d4, self.d5, self.o3, self.o4, self.o5):
+            a[:] = 0.0
+
+    def _evaluate(self, record=False):
+        n_cap = len(self.nl_j) + self.n * len(self.walls.labels) if record else 0
+        rec = (np.zeros(n_cap, dtype=np.int64), np.zeros(n_cap, dtype=np.int64),
+               np.zeros((n_cap, 3)), np.zeros((n_cap, 3)), np.zeros((n_cap, 3)))
+        n_rec, worst, p = evaluate(
+            self.frictional, self.pos, self.vel, self.omega, self.radius, self.mass,
+            self.nl_start, self.nl_j, self.xi_pair, self.w_normal, self.w_offset, self.w_vel,
+            self.xi_wall, self.kn_coef, self.kt_coef, self.hertz,
+            self.scene.contact.damping_normal, self.scene.contact.damping_tangential,
+            self.scene.contact.friction, 0.0, False,
+            self.force, self.torque, self.wall_force, *rec)
+        return rec, n_rec, worst, p
+
+    # -- walls ---------------------------------------------------------------------------
+    def place_wall(self, label, velocity_along_axis):
+        """Add (or move) wall ``label`` so that it touches the outermost particle, moving at
+        ``velocity_along_axis`` (m/s, signed along its axis); stage time restarts at 0."""
+        ax = _AXIS[label[0]]
+        touch = ((self.pos[:, ax] + self.radius).max() if label.endswith("max")
+                 else (self.pos[:, ax] - self.radius).min())
+        labels = list(self.walls.labels)
+        position = list(self.walls_position_now())
+        velocity = list(self.walls.velocity)
+        v = np.zeros(3)
+        v[ax] = velocity_along_axis
+        if label in labels:
+            k = labels.index(label)
+            position[k], velocity[k] = touch, v
+        else:
+            labels.append(label)
+            position.append(touch)
+            velocity.append(v)
+        self._set_walls(Walls(labels, position, velocity))
+        self.step = 0
+        self._initial_forces()
+        self.last_good = self.state()
+
+    def walls_position_now(self):
+        sign = np.array([1.0 if lb.endswith("min") else -1.0 for lb in self.walls.labels])
+        return sign * self.w_offset
+
+    # -- running ---------------------------------------------------------------------------
+    @property
+    def time(self):
+        return self.step * self.dt
+
+    def run(self, duration, sample_interval, on_sample=None, progress=None):
+        """Advance by ``duration`` (s), calling ``on_sample(engine)`` every
+        ``sample_interval`` (s) of stage time; a True return stops the run there.
+
+        Sample instants are whole numbers of steps from the stage start, so sampling does
+        not change the trajectory. Raises :class:`InstabilityError` if the guard trips.
+        """
+        every = max(1, int(round(sample_interval / self.dt)))
+        end = self.step + int(round(duration / self.dt))
+        c = self.scene.contact
+        while self.step < end:
+            target = min(end, (self.step // every + 1) * every)
+            while self.step < target:
+                done, status, worst, p, ke = advance(
+                    target - self.step, self.scheme, self.frictional, self.dt, self.step,
+                    self.pos, self.vel, self.acc, self.d3, self.d4, self.d5,
+                    self.omega, self.alpha, self.o3, self.o4, self.o5,
+                    self.radius, self.mass, self.inv_mass, self.inertia, self.inv_inertia,
+                    self.gravity, self.nl_start, self.nl_j, self.xi_pair, self.nl_ref,
+                    self.skin, self.w_normal, self.w_offset0, self.w_speed, self.w_vel,
+                    self.w_offset, self.xi_wall, self.wall_force,
+                    self.kn_coef, self.kt_coef, self.hertz, c.damping_normal,
+                    c.damping_tangential, c.friction, self.scene.guard.max_overlap_fraction,
+                    self.force, self.torque)
+                self.step += done
+                self.ke = ke
+                self.max_overlap_seen = max(self.max_overlap_seen, worst)
+                if status == REBUILD:
+                    self._rebuild()
+                elif status in (OVERLAP, NONFINITE):
+                    self._fail(status, worst, p)
+            self.last_good = self.state()
+            if progress is not None:
+                progress.update(self.time, self.step, self.ke)
+            if on_sample is not None and on_sample(self):
+                return
+
+    def _fail(self, status, worst, p):
+        t = self.time
+        if status == NONFINITE:
+            bad = ~np.isfinite(np.hstack([self.pos, self.vel, self.omega])).all(axis=1)
+            p = int(np.argmax(bad)) if bad.any() else p
+            cause = "non-finite position or velocity"
+        else:
+            cause = (f"overlap {worst:.3g} of the smaller radius, above "
+                     f"guard.max_overlap_fraction = {self.scene.guard.max_overlap_fraction:g}")
+        raise InstabilityError(
+            f"unstable run stopped at t = {t:.6g} s (step {self.step}): particle {p}: {cause}. "
+            f"Likely cause: the time step dt = {self.dt:.3g} s is too large for the contact "
+            f"stiffness or impact speed (try dt <= {0.5 * self.dt:.3g} s or dt: auto), or "
+            f"the particles are driven harder than the material allows. The last good state "
+            f"(t = {self.last_good['time']:.6g} s) is kept.", self.last_good)
+
+    # -- output ----------------------------------------------------------------------------
+    def contacts(self):
+        """The contacts of the current state: dict of ``contact_first``, ``contact_second``
+        (wall as ``-1-wall_index`` of the six labels), ``contact_force`` (on first, N),
+        ``contact_point`` (m), ``tangential_displacement`` (m). Leaves the state unchanged."""
+        force, torque, wall_force = self.force.copy(), self.torque.copy(), self.wall_force.copy()
+        (first, second, f, point, xi), n_rec, _, _ = self._evaluate(record=True)
+        self.force[:], self.torque[:], self.wall_force[:] = force, torque, wall_force
+        second = second[:n_rec].copy()
+        wall = second < 0
+        second[wall] = -1 - self.walls.index[-1 - second[wall]]
+        return dict(contact_first=first[:n_rec], contact_second=second,
+                    contact_force=f[:n_rec], contact_point=point[:n_rec],
+                    tangential_displacement=xi[:n_rec])
+
+    def wall_forces(self):
+        """Force (N) the particles exert on each of the six walls, shape (6, 3); zero for a
+        wall the run does not have. From the last step's force evaluation."""
+        out = np.zeros((len(WALL_LABELS), 3))
+        out[self.walls.index] = self.wall_force
+        return out
+
+    def state(self):
+        """A copy of the particle state and stage time (dict of arrays)."""
+        return dict(time=self.time, step=self.step, position=self.pos.copy(),
+                    velocity=self.vel.copy(), angular_velocity=self.omega.copy(),
+                    radius=self.radius.copy(), mass=self.mass.copy(),
+                    wall_labels=list(self.walls.labels),
+                    wall_position=self.walls_position_now().copy(),
+                    wall_velocity=self.w_vel.copy())
+
+    def full_state(self):
+        """:meth:`state` with the contacts and wall forces of the current state."""
+        s = self.state()
+        s.update(self.contacts())
+        s["wall_force"] = self.wall_forces()
+        return s
+
+
+def walls_of_state(state):
+    """The :class:`Walls` saved with a state dict."""
+    return Walls(list(state["wall_labels"]), state["wall_position"],
+                 np.zeros((len(state["wall_labels"]), 3)))
+
+
+# -- stages ---------------------------------------------------------------------------------
+
+@dataclass
+class SettleResult:
+    state: dict                 # the settled state (full_state)
+    time: np.ndarray            # sample times (s)
+    kinetic_energy: np.ndarray  # J at each sample
+    snapshots: dict             # requested time -> (actual time, positions (N,3))
+    dt: float
+
+
+def settle(scene, particles=None, progress_every=5.0):
+    """Stage 1: settle under gravity until the kinetic energy stays below
+    ``settle.kinetic_energy_threshold`` for a trailing ``settle.window`` (s).
+
+    Judging over a window matters: a lightly damped frictionless packing keeps a slowly
+    decaying bounce whose kinetic energy passes through near-zero twice a period.
+    Raises :class:`SettleError` (with the last state) when ``settle.max_time`` passes first.
+    """
+    s = scene.settle
+    particles = generate.particles(scene) if particles is None else particles
+    eng = Engine(scene, particles)
+    times, kes = [0.0], [eng.ke]
+    snaps = {}
+    pending = sorted(s.snapshot_times)
+    win = max(1, int(round(s.window / s.sample_interval)))
+    prog = Progress("settle", eng.n, s.max_time, progress_every)
+    for t in [t for t in pending if t <= 0.0]:
+        snaps[t] = (0.0, eng.pos.copy())
+
+    def on_sample(e):
+        times.append(e.time)
+        kes.append(e.ke)
+        for t in [t for t in pending if t not in snaps and e.time >= t - 0.5 * e.dt]:
+            snaps[t] = (e.time, e.pos.copy())
+        return (e.time >= s.window - 0.5 * e.dt and len(kes) > win
+                and max(kes[-win - 1:]) < s.kinetic_energy_threshold)
+
+    eng.run(s.max_time, s.sample_interval, on_sample, prog)
+    prog.update(eng.time, eng.step, eng.ke, force=True)
+    if not (len(kes) > win and max(kes[-win - 1:]) < s.kinetic_energy_threshold):
+        raise SettleError(
+            f"settling did not finish: after settle.max_time = {s.max_time:g} s the kinetic "
+            f"energy over the last settle.window = {s.window:g} s peaks at "
+            f"{max(kes[-win - 1:]):.4g} J, above settle.kinetic_energy_threshold = "
+            f"{s.kinetic_energy_threshold:g} J. Raise max_time or the threshold.",
+            eng.full_state())
+    return SettleResult(eng.full_state(), np.array(times), np.array(kes), snaps, eng.dt)
+
+
+@dataclass
+class CompactResult:
+    state: dict               # final state (full_state)
+    time: np.ndarray          # sample times (s)
+    wall_force: np.ndarray    # (time, 6, 3) force of the particles on each wall (N)
+    wall_position: np.ndarray  # (time, 6) coordinate of each wall along its axis (m), NaN if absent
+    kinetic_energy: np.ndarray
+    samples: list             # full states at each sample when requested, else []
+    dt: float
+
+
+def compact(scene, state, keep_samples=False, progress_every=5.0):
+    """Stage 2: the wall ``compact.wall`` placed touching the outermost particle moves at
+    ``compact.velocity`` for ``compact.duration``; wall reactions sampled every
+    ``compact.sample_interval``. ``keep_samples`` also keeps the full state (contacts
+    included) at each sample, for stress analysis over time."""
+    c = scene.compact
+    eng = Engine(scene, state, walls_of_state(state))
+    eng.place_wall(c.wall, c.velocity)
+    times, forces, positions, kes, samples = [], [], [], [], []
+    prog = Progress("compact", eng.n, c.duration, progress_every)
+
+    def on_sample(e):
+        times.append(e.time)
+        forces.append(e.wall_forces())
+        pos = np.full(len(WALL_LABELS), np.nan)
+        pos[e.walls.index] = e.walls_position_now()
+        positions.append(pos)
+        kes.append(e.ke)
+        if keep_samples:
+            samples.append(e.full_state())
+
+    on_sample(eng)
+    eng.run(c.duration, c.sample_interval, on_sample, prog)
+    prog.update(eng.time, eng.step, eng.ke, force=True)
+    return CompactResult(eng.full_state(), np.array(times), np.array(forces),
+                         np.array(positions), np.array(kes), samples, eng.dt)
+
+
+def trajectory(scene, particles, duration, interval, progress_every=5.0):
+    """Run a (hand-made) scene for ``duration`` (s), keeping the full state every
+    ``interval`` (s), the first at t = 0. Returns ``(list of states, dt)``."""
+    eng = Engine(scene, particles)
+    frames = [eng.full_state()]
+    prog = Progress("trajectory", eng.n, duration, progress_every)
+    eng.run(duration, interval, lambda e: frames.append(e.full_state()), prog)
+    return frames, eng.dt

@@ -1,0 +1,121 @@
+"""Stages as file-to-file steps: what the command line and the workflow's rule scripts call.
+
+Each stage reads its parent dataset (if any), runs, and writes its own dataset atomically
+with provenance (:mod:`granular.datasets`). A stage that fails writes no output; when a run
+was stopped by the guard or ran out of time, its last good state goes to
+``<out stem>.lastgood.nc`` beside the output, for inspection.
+"""
+
+import os
+
+from . import datasets, generate, simulate
+
+# The scene sections each stage depends on (its dataset id hashes exactly these).
+STAGE_SECTIONS = {
+    "generate": ("particles", "material", "box"),
+    "settle": ("particles", "material", "contact", "box", "gravity", "integrator", "settle",
+               "guard"),
+    "compact": ("material", "contact", "gravity", "integrator", "compact", "guard"),
+    "trajectory": ("particles", "material", "contact", "box", "gravity", "integrator", "guard"),
+}
+
+
+def parameters(scene, stage, **extra):
+    """The parameters of ``stage`` taken from ``scene`` (a JSON-able dict)."""
+    m = scene.to_mapping()
+    p = {k: m[k] for k in STAGE_SECTIONS[stage]}
+    p.update(extra)
+    return p
+
+
+def _lastgood_path(out):
+    stem, _ = os.path.splitext(os.fspath(out))
+    return stem + ".lastgood.nc"
+
+
+def _keep_last_good(err, scene, stage, out, parents):
+    if err.last_good is not None and "contact_first" in err.last_good:
+        path = _lastgood_path(out)
+        datasets.write(datasets.state_dataset(err.last_good), path, stage + "-failed",
+                       parameters(scene, stage), parents,
+                       title=f"granular {stage}: last good state of a failed run")
+        return path
+    return None
+
+
+def _load_state(path, stage):
+    ds = datasets.open_dataset(path, stage)
+    return datasets.state_from_dataset(ds), ds.attrs["dataset_id"]
+
+
+def run_generate(scene, out):
+    """Write ``initial.nc``: the generated (or explicit) particles and their contacts."""
+    eng = simulate.Engine(scene, generate.particles(scene))
+    return datasets.write(datasets.state_dataset(eng.full_state()), out, "generate",
+                          parameters(scene, "generate"), title=f"{scene.name}: initial state")
+
+
+def _run(scene, stage, out, parents, fn):
+    try:
+        return fn()
+    except simulate.SimulationError as err:
+        kept = _keep_last_good(err, scene, stage, out, parents)
+        if kept:
+            raise simulate.SimulationError(f"{err} Last good state written to {kept}.",
+                                           err.last_good) from None
+        raise
+
+
+def run_settle(scene, out, initial=None):
+    """Write ``settled.nc`` from ``initial`` (a state file) or from freshly generated particles."""
+    parents, particles = (), None
+    if initial is not None:
+        particles, pid = _load_state(initial, ("generate",))
+        parents = (pid,)
+    result = _run(scene, "settle", out, parents, lambda: simulate.settle(scene, particles))
+    return datasets.write(datasets.settle_dataset(result), out, "settle",
+                          parameters(scene, "settle"), parents,
+                          title=f"{scene.name}: settled state")
+
+
+def run_compact(scene, settled, out):
+    """Write ``compaction.nc`` from a settled state file."""
+    state, pid = _load_state(settled, ("settle",))
+    result = _run(scene, "compact", out, (pid,), lambda: simulate.compact(scene, state))
+    return datasets.write(datasets.compaction_dataset(result), out, "compact",
+                          parameters(scene, "compact"), (pid,),
+                          title=f"{scene.name}: compaction by the moving wall")
+
+
+def run_trajectory(scene, out, duration, interval, initial=None):
+    """Write a trajectory file: the full state every ``interval`` (s) for ``duration`` (s)."""
+    parents, particles = (), generate.particles(scene)
+    if initial is not None:
+        particles, pid = _load_state(initial, ("generate", "settle", "compact"))
+        parents = (pid,)
+    frames, dt = _run(scene, "trajectory", out, parents,
+                      lambda: simulate.trajectory(scene, particles, duration, interval))
+    ds = datasets.trajectory_dataset(frames)
+    ds["dt"] = ((), dt, {"units": "s", "long_name": "time step"})
+    return datasets.write(ds, out, "trajectory",
+                          parameters(scene, "trajectory", duration=duration, interval=interval),
+                          parents, title=f"{scene.name}: trajectory")
+
+
+def scene_from_params(params, name):
+    """The scene of a workflow rule from its ``params`` (the stage's sections, as given by
+    :func:`parameters`); sections a stage does not use keep their defaults."""
+    from .scene import Scene
+    return Scene.from_mapping({**params, "name": name})
+
+
+def log_to(path):
+    """Send the ``granular`` logger (progress lines included) to ``path`` and stderr."""
+    import logging
+    import sys
+    log = logging.getLogger("granular")
+    fmt = logging.Formatter("%(asctime)s %(levelname)s %(message)s", "%H:%M:%S")
+    for h in (logging.FileHandler(path), logging.StreamHandler(sys.stderr)):
+        h.setFormatter(fmt)
+        log.addHandler(h)
+    log.setLevel(logging.INFO)

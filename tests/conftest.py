@@ -1,0 +1,45 @@
+"""Shared fixtures: hand-made scenes of explicit spheres and a sampler for engine runs."""
+
+import numpy as np
+import pytest
+
+from granular import generate, simulate
+from granular.scene import Scene
+
+
+@pytest.fixture
+def explicit_scene():
+    """Factory of validated scenes of explicit spheres: ``make(position, radius, velocity=None,
+    angular_velocity=None, overlap_tolerance=None, **sections)``. Unless a section says
+    otherwise the scene has no walls and no gravity; other sections take the schema defaults."""
+
+    def make(position, radius, velocity=None, angular_velocity=None, overlap_tolerance=None,
+             **sections):
+        explicit = {"position": np.asarray(position, dtype=float).tolist(),
+                    "radius": radius if np.isscalar(radius) else list(map(float, radius))}
+        for key, value in (("velocity", velocity), ("angular_velocity", angular_velocity)):
+            if value is not None:
+                explicit[key] = np.asarray(value, dtype=float).tolist()
+        if overlap_tolerance is not None:
+            explicit["overlap_tolerance"] = overlap_tolerance
+        mapping = {"box": {"walls": []}, "gravity": [0.0, 0.0, 0.0]}
+        mapping.update(sections)
+        mapping["particles"] = {"explicit": explicit}
+        return Scene.from_mapping(mapping)
+
+    return make
+
+
+@pytest.fixture
+def sample_run():
+    """Runner: ``sample_run(scene, duration, every=None, dt=None, probe=...)`` builds an
+    Engine (``dt`` forced when given), calls ``probe(engine)`` at t = 0 and then every
+    ``every`` seconds (default: every step) and returns ``(engine, list of probe results)``."""
+
+    def run(scene, duration, every=None, dt=None, probe=None):
+        eng = simulate.Engine(scene, generate.particles(scene), dt=dt)
+        out = [probe(eng)]
+        eng.run(duration, eng.dt if every is None else every, lambda e: out.append(probe(e)))
+        return eng, out
+
+    return run

@@ -1,0 +1,226 @@
+"""Single contacts against closed forms: damped Hooke and undamped Hertz impacts, a sphere
+resting on the floor, and a sphere sliding into rolling on a frictional floor.
+
+Every expected value is computed here from the law of DESIGN.md ("Physics") and the formulas
+of REFERENCE.md ("Analytic impacts"), from the scene's material constants; nothing is copied
+from a run.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+SCHEMES = ["gear5", "verlet"]
+R = 0.03                       # m, the paper's smallest radius
+SPEED = 1.0                    # m/s, approach speed of every impact
+GAP = 0.0013                   # m, initial gap: contact starts between two steps
+AXIS = np.array([1.0, 2.0, 2.0]) / 3.0   # an oblique line of centres for the pair impacts
+
+
+def kn_coef(material):
+    """(2/3) E/(1 - nu^2) (Pa): Hooke k = kn_coef R_ij, Hertz F = kn_coef sqrt(R_ij) h^1.5."""
+    return 2.0 / 3.0 * material.youngs_modulus / (1.0 - material.poisson_ratio ** 2)
+
+
+def sphere_mass(material, radius):
+    return material.density * 4.0 / 3.0 * math.pi * radius ** 3
+
+
+def impact_scene(explicit_scene, target, scheme, contact):
+    """Two equal spheres approaching head-on along AXIS, or one falling onto the z_min wall
+    (gravity off); both at the relative speed SPEED. Returns (scene, m_ij, R_ij)."""
+    if target == "pair":
+        x0 = np.array([0.1, 0.2, 0.3])
+        position = [x0, x0 + (2 * R + GAP) * AXIS]
+        velocity = [0.5 * SPEED * AXIS, -0.5 * SPEED * AXIS]
+        box = {"walls": []}
+    else:
+        position = [[0.2, 0.3, R + GAP]]
+        velocity = [[0.0, 0.0, -SPEED]]
+        box = {"lower": [0.0, 0.0, 0.0], "upper": [0.7, 0.6, None], "walls": ["z_min"]}
+    sc = explicit_scene(position, R, velocity=velocity, box=box, contact=contact,
+                        integrator={"scheme": scheme, "dt": "auto"})
+    m = sphere_mass(sc.material, R)
+    return sc, (0.5 * m if target == "pair" else m), (0.5 * R if target == "pair" else R)
+
+
+def normal_probe(target):
+    """Probe of (time, overlap h, normal relative velocity -dh/dt: positive when separating)."""
+    if target == "pair":
+        def probe(e):
+            d = e.pos[0] - e.pos[1]
+            dist = np.linalg.norm(d)
+            return e.time, 2 * R - dist, float((e.vel[0] - e.vel[1]) @ d / dist)
+    else:
+        def probe(e):
+            return e.time, R - e.pos[0, 2], float(e.vel[0, 2])
+    return probe
+
+
+def contact_times(t, h):
+    """Start and end of the (single) contact: zero crossings of h, linearly interpolated."""
+    on = np.flatnonzero(h > 0.0)
+    assert on.size and on[0] > 0 and on[-1] < len(h) - 1, "the contact is not resolved"
+    a, b = on[0], on[-1]
+    t_on = t[a - 1] + (t[a] - t[a - 1]) * (-h[a - 1]) / (h[a] - h[a - 1])
+    t_off = t[b] + (t[b + 1] - t[b]) * h[b] / (h[b] - h[b + 1])
+    return t_on, t_off
+
+
+def peak(h):
+    """Largest value of a sampled smooth curve: the vertex of the parabola through the largest
+    sample and its neighbours."""
+    k = int(np.argmax(h))
+    y0, y1, y2 = h[k - 1], h[k], h[k + 1]
+    return y1 + (y2 - y0) ** 2 / (8.0 * (2.0 * y1 - y0 - y2))
+
+
+# ---------------------------------------------------------------- damped Hooke impacts
+
+
+@pytest.mark.parametrize("target", ["pair", "wall"])
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_damped_hooke_impact(explicit_scene, sample_run, scheme, target):
+    """Linear spring-dashpot: t_c = pi/omega_d, omega_d^2 = k/m_ij - gamma_n^2/4, e = exp(-gamma_n t_c/2)."""
+    contact = {"alpha": 1, "friction": 0.0, "damping_normal": 60.0}
+    sc, m_ij, r_ij = impact_scene(explicit_scene, target, scheme, contact)
+    eng, rows = sample_run(sc, 0.03, probe=normal_probe(target))
+    t, h, vn = map(np.array, zip(*rows))
+
+    gamma = sc.contact.damping_normal
+    omega_d = math.sqrt(kn_coef(sc.material) * r_ij / m_ij - gamma ** 2 / 4.0)
+    t_c = math.pi / omega_d
+    e = math.exp(-gamma * t_c / 2.0)
+    assert eng.dt == pytest.approx(sc.integrator.dt_fraction * t_c, rel=1e-9)   # dt auto
+
+    t_on, t_off = contact_times(t, h)
+    assert t_off - t_on == pytest.approx(t_c, rel=5e-3)
+    assert vn[0] == pytest.approx(-SPEED, rel=1e-12)       # approaching, no force yet
+    assert h[-1] < 0.0
+    assert vn[-1] / SPEED == pytest.approx(e, rel=5e-3)    # separation speed / approach speed
+
+
+# ---------------------------------------------------------------- undamped Hertz impacts
+
+
+def hertz_theory(material, m_ij, r_ij, v):
+    """(h_max, t_c exact, t_c of REFERENCE.md's 2.87 formula) of an undamped Hertz impact."""
+    e_star = material.youngs_modulus / (2.0 * (1.0 - material.poisson_ratio ** 2))
+    h_max = (15.0 * m_ij * v ** 2 / (16.0 * e_star * math.sqrt(r_ij))) ** 0.4
+    # energy: m/2 h'^2 + (2/5)(4/3) E* sqrt(R) h^(5/2) = m v^2/2, so t_c = 2 (h_max/v) int_0^1 dx/sqrt(1-x^2.5)
+    integral = quad(lambda x: 1.0 / math.sqrt(1.0 - x ** 2.5), 0.0, 1.0)[0]
+    t_c = 2.0 * integral * h_max / v
+    t_c_287 = 2.87 * (m_ij ** 2 / (r_ij * e_star ** 2 * v)) ** 0.2
+    return h_max, t_c, t_c_287
+
+
+def hertz_impact(explicit_scene, sample_run, scheme, target, dt=None):
+    """Run an undamped frictionless Hertz impact; returns (scene, m_ij, R_ij, t, h, vn)."""
+    contact = {"alpha": 1.5, "friction": 0.0, "damping_normal": 0.0}
+    sc, m_ij, r_ij = impact_scene(explicit_scene, target, scheme, contact)
+    _, rows = sample_run(sc, 0.03, dt=dt, probe=normal_probe(target))
+    t, h, vn = map(np.array, zip(*rows))
+    return sc, m_ij, r_ij, t, h, vn
+
+
+@pytest.mark.parametrize("target", ["pair", "wall"])
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_undamped_hertz_impact(explicit_scene, sample_run, scheme, target):
+    """Hertz: h_max = (15 m* v^2/(16 E* sqrt R*))^(2/5), t_c ~ 2.87 (m*^2/(R* E*^2 v))^(1/5), elastic rebound."""
+    sc, m_ij, r_ij, t, h, vn = hertz_impact(explicit_scene, sample_run, scheme, target)
+    h_max, t_c, t_c_287 = hertz_theory(sc.material, m_ij, r_ij, SPEED)
+    t_on, t_off = contact_times(t, h)
+    assert t_off - t_on == pytest.approx(t_c_287, rel=1e-2)
+    assert t_off - t_on == pytest.approx(t_c, rel=1e-3)
+    assert peak(h) == pytest.approx(h_max, rel=5e-4)
+    assert h[-1] < 0.0
+    assert vn[-1] == pytest.approx(SPEED, rel=1e-3)
+
+
+def test_gear5_beats_verlet_on_smooth_hertz_impact(explicit_scene, sample_run):
+    """At equal dt Gear-5 follows the smooth Hertz contact more closely than Verlet (h_max and t_c)."""
+    err = {}
+    for scheme in SCHEMES:
+        sc, m_ij, r_ij, t, h, vn = hertz_impact(explicit_scene, sample_run, scheme, "pair",
+                                                dt=2.0e-4)
+        h_max, t_c, _ = hertz_theory(sc.material, m_ij, r_ij, SPEED)
+        t_on, t_off = contact_times(t, h)
+        err[scheme] = (abs(peak(h) / h_max - 1.0), abs((t_off - t_on) / t_c - 1.0))
+    assert err["gear5"][0] < 0.2 * err["verlet"][0]
+    assert err["gear5"][1] < 0.2 * err["verlet"][1]
+
+
+# ---------------------------------------------------------------- sphere at rest on the floor
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_sphere_resting_on_floor(explicit_scene, sample_run, scheme):
+    """Static balance on the floor: overlap h = m g/k with k = kn_coef R, floor loaded by -m g."""
+    r, g = 0.05, 9.81
+    sc = explicit_scene([[0.3, 0.2, r]], r, box={"walls": ["z_min"]}, gravity=[0.0, 0.0, -g],
+                        contact={"alpha": 1, "friction": 0.0, "damping_normal": 60.0},
+                        integrator={"scheme": scheme})
+    m = sphere_mass(sc.material, r)
+    h_static = m * g / (kn_coef(sc.material) * r)
+    # released touching the floor at rest: a damped oscillation (gamma_n/2 = 30/s) about h_static
+    eng, _ = sample_run(sc, 1.0, every=0.1, probe=lambda e: None)
+    assert r - eng.pos[0, 2] == pytest.approx(h_static, rel=1e-6)
+    np.testing.assert_allclose(eng.pos[0, :2], [0.3, 0.2], rtol=0, atol=1e-12)
+    reaction = eng.wall_forces()
+    assert reaction[4, 2] == pytest.approx(-m * g, rel=1e-6)
+    np.testing.assert_allclose(reaction[4, :2], 0.0, atol=1e-12)
+    mask = np.ones(6, bool)
+    mask[4] = False
+    assert not reaction[mask].any()
+
+
+# ---------------------------------------------------------------- sliding into rolling
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_sliding_sphere_starts_rolling(explicit_scene, sample_run, scheme):
+    """Sliding without spin: v' = -mu g, w' = 5 mu g/(2R) until t* = 2 v0/(7 mu g), then rolling at 5 v0/7."""
+    mu, g, v0 = 0.3, 9.81, 1.0
+    young = 1.0e7
+    material = {"youngs_modulus": young, "poisson_ratio": 0.3, "shear_modulus": young / 2.6}
+    rho = 500.0
+    m = rho * 4.0 / 3.0 * math.pi * R ** 3
+    h_static = m * g / (2.0 / 3.0 * young / (1.0 - 0.09) * R)
+    sc = explicit_scene([[0.1, 0.3, R - h_static]], R, velocity=[[v0, 0.0, 0.0]],
+                        overlap_tolerance=1e-3, material=material,
+                        box={"walls": ["z_min"]}, gravity=[0.0, 0.0, -g],
+                        contact={"alpha": 1, "friction": mu},
+                        integrator={"scheme": scheme})
+    assert sphere_mass(sc.material, R) == pytest.approx(m, rel=1e-12)
+    _, rows = sample_run(sc, 0.4, every=1e-3,
+                         probe=lambda e: (e.time, e.vel[0].copy(), e.omega[0].copy(),
+                                          e.pos[0, 2]))
+    t = np.array([r[0] for r in rows])
+    v = np.array([r[1] for r in rows])
+    w = np.array([r[2] for r in rows])
+    z = np.array([r[3] for r in rows])
+    t_star = 2.0 * v0 / (7.0 * mu * g)
+
+    # no bouncing, no sideways motion, spin only about +y (rolling towards +x)
+    np.testing.assert_allclose(z, R - h_static, rtol=0, atol=1e-3 * h_static + 1e-12)
+    np.testing.assert_allclose(v[:, 1:], 0.0, atol=1e-9)
+    np.testing.assert_allclose(w[:, [0, 2]], 0.0, atol=1e-9)
+
+    sliding = t < 0.9 * t_star
+    slope_v = np.polyfit(t[sliding], v[sliding, 0], 1)[0]
+    slope_w = np.polyfit(t[sliding], w[sliding, 1], 1)[0]
+    assert slope_v == pytest.approx(-mu * g, rel=1e-3)
+    assert slope_w == pytest.approx(5.0 * mu * g / (2.0 * R), rel=1e-3)
+
+    # transition: the slip velocity of the contact point, v - w R, first reaches zero
+    slip = v[:, 0] - w[:, 1] * R
+    k = int(np.argmax(slip <= 0.0))
+    assert k > 0
+    t_cross = t[k - 1] + (t[k] - t[k - 1]) * slip[k - 1] / (slip[k - 1] - slip[k])
+    assert t_cross == pytest.approx(t_star, rel=2e-2)
+
+    rolling = t > 3.0 * t_star
+    assert v[-1, 0] == pytest.approx(5.0 / 7.0 * v0, rel=1e-2)
+    np.testing.assert_allclose(w[rolling, 1] * R, v[rolling, 0], rtol=1e-2)

@@ -1,0 +1,314 @@
+"""Tests for granular.neighbours: Verlet lists against brute force, history carry-over,
+the rebuild criterion, and (engine level) tangential history surviving list rebuilds."""
+
+import numpy as np
+import pytest
+
+from granular import generate, neighbours, simulate
+from granular.scene import Scene
+
+
+def brute_pairs(pos, radius, skin):
+    """Every pair i < j with |x_i - x_j| < R_i + R_j + skin, by the O(N^2) definition."""
+    n = len(radius)
+    out = []
+    for i in range(n):
+        for j in range(i + 1, n):
+            if np.linalg.norm(pos[i] - pos[j]) < radius[i] + radius[j] + skin:
+                out.append((i, j))
+    return out
+
+
+def list_pairs(start, nbr):
+    """The pairs (i, j) of a compressed-row list, in storage order."""
+    return [(i, int(j)) for i in range(len(start) - 1) for j in nbr[start[i]:start[i + 1]]]
+
+
+def check_layout(start, nbr, n):
+    """Compressed-row invariants: int64, start[0] = 0, start[-1] = len(nbr), rows strictly increasing, j > i."""
+    assert start.dtype == np.int64 and nbr.dtype == np.int64
+    assert start.shape == (n + 1,)
+    assert start[0] == 0 and start[-1] == len(nbr)
+    assert (np.diff(start) >= 0).all()
+    for i in range(n):
+        row = nbr[start[i]:start[i + 1]]
+        assert (np.diff(row) > 0).all(), f"row {i} not sorted: {row}"
+        assert (row > i).all() and (row < n).all()
+
+
+def build_and_compare(pos, radius, skin):
+    pos = np.ascontiguousarray(pos, dtype=float).reshape(-1, 3)
+    radius = np.ascontiguousarray(radius, dtype=float)
+    start, nbr = neighbours.build(pos, radius, skin)
+    check_layout(start, nbr, len(radius))
+    got = list_pairs(start, nbr)
+    assert got == sorted(got)                      # rows in order and sorted within
+    assert got == brute_pairs(pos, radius, skin)
+    return start, nbr
+
+
+# ------------------------------------------------------------------------------ build
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_random_box_matches_brute_force(seed):
+    """Random particles with mixed radii in a box: the list equals the brute-force pair set."""
+    rng = np.random.default_rng(seed)
+    n = 250
+    pos = rng.uniform(0.0, 1.0, (n, 3))
+    radius = rng.uniform(0.01, 0.05, n)
+    start, nbr = build_and_compare(pos, radius, 0.02)
+    assert len(nbr) > 20          # the test has pairs to find
+
+
+@pytest.mark.parametrize("skin", [1e-9, 0.005, 0.3])
+def test_skins_from_tiny_to_large(skin):
+    """Tiny and large skins both give exactly the brute-force list."""
+    rng = np.random.default_rng(11)
+    pos = rng.uniform(-0.5, 0.5, (150, 3))
+    build_and_compare(pos, rng.uniform(0.02, 0.06, 150), skin)
+
+
+def test_polydisperse_one_big_particle():
+    """One large particle among small ones: partners of the big one found at its full reach."""
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(0.0, 2.0, (200, 3))
+    radius = np.full(200, 0.01)
+    radius[17] = 0.6
+    start, nbr = build_and_compare(pos, radius, 0.01)
+    partners = {j for i, j in list_pairs(start, nbr) if i == 17} | \
+               {i for i, j in list_pairs(start, nbr) if j == 17}
+    assert len(partners) > 10
+
+
+def test_empty_and_single():
+    """N = 0 and N = 1 give an empty list with start of length N + 1."""
+    for n in (0, 1):
+        start, nbr = neighbours.build(np.zeros((n, 3)), np.full(n, 0.1), 0.01)
+        np.testing.assert_array_equal(start, np.zeros(n + 1))
+        assert len(nbr) == 0
+
+
+@pytest.mark.parametrize("distance, expected", [
+    (0.5, [(0, 1)]),             # overlapping
+    (0.999, [(0, 1)]),           # within the skin
+    (1.0, []),                   # exactly at R_i + R_j + skin: not closer than the skin
+    (1.001, []),
+    (1e6, []),                   # very far apart
+])
+def test_two_particles(distance, expected):
+    """Two particles: a pair iff |x_i - x_j| < R_i + R_j + skin (strictly)."""
+    pos = np.array([[0.0, 0.0, 0.0], [distance, 0.0, 0.0]])
+    radius = np.array([0.25, 0.25])
+    start, nbr = neighbours.build(pos, radius, 0.5)   # reach 0.25 + 0.25 + 0.5 = 1.0 exactly
+    assert list_pairs(start, nbr) == expected
+
+
+def test_coincident_particles():
+    """Particles at the same point are all neighbours of each other."""
+    pos = np.zeros((5, 3))
+    start, nbr = build_and_compare(pos, np.full(5, 0.1), 0.01)
+    assert len(nbr) == 10
+
+
+def test_dense_cluster_grows_the_list():
+    """A tight cluster where every pair is a neighbour (more pairs than 8 N) is complete."""
+    rng = np.random.default_rng(5)
+    n = 120
+    pos = rng.normal(0.0, 1e-3, (n, 3))
+    start, nbr = build_and_compare(pos, np.full(n, 0.05), 0.001)
+    assert len(nbr) == n * (n - 1) // 2
+
+
+def test_clusters_spread_over_a_huge_region():
+    """Clusters a million metres apart (sparse grid capped): pairs inside each cluster only."""
+    rng = np.random.default_rng(9)
+    centres = np.array([[0.0, 0.0, 0.0], [1e6, 0.0, 0.0], [0.0, -1e6, 3e5], [5e5, 5e5, -1e6]])
+    pos = np.concatenate([c + rng.uniform(0, 0.3, (40, 3)) for c in centres])
+    radius = rng.uniform(0.02, 0.04, len(pos))
+    start, nbr = build_and_compare(pos, radius, 0.01)
+    pairs = list_pairs(start, nbr)
+    assert pairs and all(i // 40 == j // 40 for i, j in pairs)
+
+
+def test_far_outliers_with_a_packing():
+    """A packing plus a few particles flung far away along each axis and at negative coordinates."""
+    rng = np.random.default_rng(21)
+    pos = rng.uniform(0.0, 0.5, (300, 3))
+    pos[:6] = [[1e4, 0, 0], [-1e4, 0, 0], [0, 1e4, 0], [0, -3e3, 0], [0, 0, 2e4], [1e4, 1e-3, 0]]
+    build_and_compare(pos, rng.uniform(0.01, 0.03, 300), 0.005)
+
+
+def test_planar_and_linear_configurations():
+    """Particles all in one plane or on one line (degenerate extents) are handled."""
+    rng = np.random.default_rng(2)
+    plane = np.column_stack([rng.uniform(0, 1, 200), rng.uniform(0, 1, 200), np.zeros(200)])
+    build_and_compare(plane, np.full(200, 0.03), 0.01)
+    line = np.column_stack([np.linspace(0, 3, 100), np.zeros(100), np.zeros(100)])
+    start, nbr = build_and_compare(line, np.full(100, 0.01), 0.011)   # spacing 0.0303 < 0.031
+    assert len(nbr) == 99
+
+
+def test_paper_grid_configuration():
+    """The paper's generated grid (cells of 0.1 m, R <= 0.035): neighbours only within the skin."""
+    scene = Scene.from_mapping({"particles": {"count": 500}})
+    p = generate.particles(scene)
+    build_and_compare(p["position"], p["radius"], 0.035)   # 2R + skin ~ 0.1: some diagonal misses
+    start, nbr = build_and_compare(p["position"], p["radius"], 0.0)
+    assert len(nbr) == 0                                    # nothing touches on the grid
+
+
+# ---------------------------------------------------------------------- carry_history
+
+
+def test_carry_history_keeps_common_pairs_and_zeros_new_ones():
+    """A pair in both lists keeps its xi; a pair new to the list starts at zero."""
+    rng = np.random.default_rng(4)
+    n = 120
+    pos0 = rng.uniform(0, 0.6, (n, 3))
+    radius = rng.uniform(0.02, 0.04, n)
+    pos1 = pos0 + rng.normal(0, 0.01, (n, 3))
+    s0, j0 = neighbours.build(pos0, radius, 0.02)
+    s1, j1 = neighbours.build(pos1, radius, 0.02)
+    xi0 = rng.normal(size=(len(j0), 3))
+    old = {pair: xi0[k] for k, pair in enumerate(list_pairs(s0, j0))}
+    new_pairs = list_pairs(s1, j1)
+    got = neighbours.carry_history(s0, j0, xi0, s1, j1)
+    assert got.shape == (len(j1), 3)
+    kept = 0
+    for k, pair in enumerate(new_pairs):
+        if pair in old:
+            np.testing.assert_array_equal(got[k], old[pair])
+            kept += 1
+        else:
+            np.testing.assert_array_equal(got[k], 0.0)
+    assert 0 < kept < len(new_pairs)        # the configuration tests both branches
+
+
+def test_carry_history_hand_made_lists():
+    """Hand-made lists: shifted rows, a dropped pair and a new pair in the same row."""
+    # old: 0-(1,3,4), 1-(2), 2-(); new: 0-(2,3), 1-(2), 2-(); xi of (0,3) and (1,2) carried
+    old_start = np.array([0, 3, 4, 4], dtype=np.int64)
+    old_j = np.array([1, 3, 4, 2], dtype=np.int64)
+    old_xi = np.arange(12, dtype=float).reshape(4, 3) + 1.0
+    new_start = np.array([0, 2, 3, 3], dtype=np.int64)
+    new_j = np.array([2, 3, 2], dtype=np.int64)
+    got = neighbours.carry_history(old_start, old_j, old_xi, new_start, new_j)
+    np.testing.assert_array_equal(got, [[0, 0, 0], old_xi[1], old_xi[3]])
+
+
+def test_carry_history_from_an_empty_list():
+    """Everything is new when the old list is empty (the first build)."""
+    new_start = np.array([0, 2, 2], dtype=np.int64)
+    new_j = np.array([1, 5], dtype=np.int64)
+    got = neighbours.carry_history(np.zeros(3, dtype=np.int64), np.zeros(0, dtype=np.int64),
+                                   np.zeros((0, 3)), new_start, new_j)
+    np.testing.assert_array_equal(got, np.zeros((2, 3)))
+
+
+def test_carry_history_identity():
+    """Carrying into the same list returns the history unchanged."""
+    rng = np.random.default_rng(8)
+    pos = rng.uniform(0, 0.4, (80, 3))
+    s, j = neighbours.build(pos, np.full(80, 0.03), 0.01)
+    xi = rng.normal(size=(len(j), 3))
+    np.testing.assert_array_equal(neighbours.carry_history(s, j, xi, s, j), xi)
+
+
+# ----------------------------------------------------------------------- needs_rebuild
+
+
+def test_needs_rebuild_semantics():
+    """Rebuild iff some particle may pass skin/2 from its build position within the next step."""
+    skin, dt = 0.01, 1e-4
+    ref = np.zeros((3, 3))
+    still = np.zeros((3, 3))
+    moved = np.zeros((3, 3))
+    assert not neighbours.needs_rebuild(moved, ref, still, dt, skin)          # nothing moved
+    moved[1, 0] = 0.49 * 0.5 * skin
+    assert not neighbours.needs_rebuild(moved, ref, still, dt, skin)          # below skin/2
+    moved[1, 0] = 0.51 * 0.5 * skin
+    assert neighbours.needs_rebuild(moved, ref, still, dt, skin)              # past skin/2
+    # diagonal displacement: its length counts, not a component
+    moved = np.zeros((3, 3))
+    moved[2] = 0.6 * 0.5 * skin / np.sqrt(3) * np.ones(3) * np.sqrt(3)
+    assert neighbours.needs_rebuild(moved, ref, still, dt, skin)
+    moved[2] = 0.4 * 0.5 * skin / np.sqrt(3) * np.ones(3)
+    assert not neighbours.needs_rebuild(moved, ref, still, dt, skin)
+
+
+def test_needs_rebuild_looks_ahead_with_the_velocity():
+    """A particle below skin/2 but fast enough to cross it within the next step forces a rebuild."""
+    skin, dt = 0.01, 1e-4
+    ref = np.zeros((2, 3))
+    pos = np.zeros((2, 3))
+    pos[0, 2] = 0.004                     # 1 mm short of skin/2 = 5 mm
+    vel = np.zeros((2, 3))
+    assert not neighbours.needs_rebuild(pos, ref, vel, dt, skin)
+    vel[0, 2] = 0.001 / dt                # covers the missing millimetre in one step
+    assert neighbours.needs_rebuild(pos, ref, vel, dt, skin)
+    vel[:] = 0.0
+    vel[1, 0] = 0.6 * skin / dt           # a particle that has not moved but could leave at once
+    assert neighbours.needs_rebuild(np.zeros((2, 3)), ref, vel, dt, skin)
+
+
+def test_list_valid_until_rebuild_is_asked():
+    """While needs_rebuild is False, every touching pair of the moved state is in the old list."""
+    rng = np.random.default_rng(13)
+    n = 200
+    radius = rng.uniform(0.02, 0.04, n)
+    ref = rng.uniform(0, 0.5, (n, 3))
+    skin = 0.01
+    start, nbr = neighbours.build(ref, radius, skin)
+    listed = set(list_pairs(start, nbr))
+    vel = np.zeros((n, 3))
+    for trial in range(20):
+        step = rng.normal(size=(n, 3))
+        step *= (0.5 * skin * rng.uniform(0, 0.999, n) / np.linalg.norm(step, axis=1))[:, None]
+        moved = ref + step
+        assert not neighbours.needs_rebuild(moved, ref, vel, 1e-4, skin)
+        touching = brute_pairs(moved, radius, 0.0)
+        assert set(touching) <= listed
+
+
+# ------------------------------------------------- engine: history survives rebuilds
+
+
+FRICTIONAL = {
+    "particles": {"count": 8, "total_mass": None, "seed": 3, "max_speed": 0.5},
+    "box": {"upper": [0.2, 0.2, None]},
+    "contact": {"friction": 0.5},
+}
+
+
+def run_frictional(skin, duration=0.5, interval=0.02):
+    scene = Scene.from_mapping({**FRICTIONAL, "integrator": {"skin": skin}})
+    eng = simulate.Engine(scene, generate.particles(scene))
+    frames = []
+
+    def sample(e):
+        frames.append((e.pos.copy(), e.vel.copy(), e.omega.copy(), e.wall_forces()))
+
+    eng.run(duration, interval, sample)
+    return eng, frames
+
+
+def test_tangential_history_survives_rebuilds():
+    """A frictional packing with a tiny skin (rebuilt very often) follows the trajectory of a large skin."""
+    small, frames_small = run_frictional(0.0005)
+    large, frames_large = run_frictional(0.05)
+    assert small.dt == large.dt
+    assert small.n_rebuilds > 20 * large.n_rebuilds, (small.n_rebuilds, large.n_rebuilds)
+    assert len(frames_small) == len(frames_large) > 10
+    # friction was active: particles spin and some contacts carry tangential displacement
+    assert np.abs(small.omega).max() > 0.1
+    xi = small.contacts()["tangential_displacement"]
+    assert len(xi) and np.abs(xi).max() > 1e-6
+    for (p1, v1, w1, f1), (p2, v2, w2, f2) in zip(frames_small, frames_large):
+        np.testing.assert_allclose(p1, p2, rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(v1, v2, rtol=1e-10, atol=1e-10 * max(1.0, np.abs(v2).max()))
+        np.testing.assert_allclose(w1, w2, rtol=1e-10, atol=1e-10 * max(1.0, np.abs(w2).max()))
+        np.testing.assert_allclose(f1, f2, rtol=1e-10, atol=1e-10 * max(1.0, np.abs(f2).max()))
+    c1, c2 = small.contacts(), large.contacts()
+    for key in c1:
+        np.testing.assert_allclose(c1[key], c2[key], rtol=1e-10, atol=1e-12, err_msg=key)

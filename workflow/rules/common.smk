@@ -1,0 +1,31 @@
+# Config validation and target functions: rule files carry no other Python logic.
+from snakemake.utils import validate
+
+from granular.scene import Scene
+from granular.stages import parameters
+
+validate(config, "../schemas/config.schema.yaml")
+
+RESULTS = config["results"]
+
+
+def scene(name):
+    """The validated scene `name`: config's `base` scene updated with the scene's overrides."""
+    if name not in config["scenes"]:
+        raise ValueError(f"config key 'scenes': no scene named {name!r}; "
+                         f"defined: {', '.join(config['scenes'])}")
+    base = Scene.from_mapping({**config.get("base", {}), "name": name})
+    return base.updated(config["scenes"][name] or {})
+
+
+# validate every scene before anything runs, so a bad value stops the workflow at once
+SCENES = {name: scene(name) for name in config["scenes"]}
+
+
+def stage_params(stage):
+    """`params:` of a stage: exactly the scene sections that stage depends on."""
+    return lambda wildcards: parameters(SCENES[wildcards.scene], stage)
+
+
+def all_targets():
+    return [f"{RESULTS}/{name}/compaction.nc" for name in SCENES]

@@ -1,0 +1,44 @@
+# generate -> settle -> compact, one dataset each under results/{scene}/.
+
+
+rule generate:
+    output:
+        f"{RESULTS}/{{scene}}/initial.nc",
+    params:
+        scene=stage_params("generate"),
+    log:
+        f"{RESULTS}/{{scene}}/logs/generate.log",
+    benchmark:
+        f"{RESULTS}/{{scene}}/benchmarks/generate.tsv"
+    script:
+        "../scripts/generate.py"
+
+
+rule settle:
+    input:
+        f"{RESULTS}/{{scene}}/initial.nc",
+    output:
+        f"{RESULTS}/{{scene}}/settled.nc",
+    params:
+        scene=stage_params("settle"),
+    log:
+        f"{RESULTS}/{{scene}}/logs/settle.log",
+    benchmark:
+        f"{RESULTS}/{{scene}}/benchmarks/settle.tsv"
+    script:
+        "../scripts/settle.py"
+
+
+rule compact:
+    input:
+        f"{RESULTS}/{{scene}}/settled.nc",
+    output:
+        f"{RESULTS}/{{scene}}/compaction.nc",
+    params:
+        scene=stage_params("compact"),
+    log:
+        f"{RESULTS}/{{scene}}/logs/compact.log",
+    benchmark:
+        f"{RESULTS}/{{scene}}/benchmarks/compact.tsv"
+    script:
+        "../scripts/compact.py"
