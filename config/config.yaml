@@ -19,3 +19,6 @@ scenes:
     contact: {friction: 0.0}
   paper_mu0.3:
     contact: {friction: 0.3}
+
+# the scenes this run produces
+run: [paper_mu0, paper_mu0.3]

@@ -19,7 +19,7 @@ from .timestep import TimeStepError
 log = logging.getLogger("granular")
 
 
-def _setup_logging(logfile, quiet, every):
+def _setup_logging(logfile, quiet):
     fmt = logging.Formatter("%(asctime)s %(levelname)s %(message)s", "%H:%M:%S")
     handlers = [logging.StreamHandler(sys.stderr)]
     if logfile:
@@ -32,19 +32,20 @@ def _setup_logging(logfile, quiet, every):
 
 def _run(args):
     scene = Scene.from_yaml(args.scene)
+    every = args.progress_every
     if args.stage == "generate":
         did = stages.run_generate(scene, args.out)
     elif args.stage == "settle":
-        did = stages.run_settle(scene, args.out, initial=args.from_)
+        did = stages.run_settle(scene, args.out, initial=args.from_, progress_every=every)
     elif args.stage == "compact":
         if not args.from_:
             raise SceneError("--stage compact needs --from SETTLED.nc (a settled state)")
-        did = stages.run_compact(scene, args.from_, args.out)
+        did = stages.run_compact(scene, args.from_, args.out, progress_every=every)
     else:
         if args.duration is None or args.interval is None:
             raise SceneError("--stage trajectory needs --duration S and --interval S")
         did = stages.run_trajectory(scene, args.out, args.duration, args.interval,
-                                    initial=args.from_)
+                                    initial=args.from_, progress_every=every)
     log.info("wrote %s (dataset_id %s)", args.out, did)
 
 
@@ -65,7 +66,7 @@ def main(argv=None):
                    help="seconds of wall time between progress lines")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     args = p.parse_args(argv)
-    _setup_logging(args.log, args.quiet, args.progress_every)
+    _setup_logging(args.log, args.quiet)
     try:
         _run(args)
     except (SceneError, TimeStepError, DatasetError) as err:

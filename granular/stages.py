@@ -66,35 +66,38 @@ def _run(scene, stage, out, parents, fn):
         raise
 
 
-def run_settle(scene, out, initial=None):
+def run_settle(scene, out, initial=None, progress_every=5.0):
     """Write ``settled.nc`` from ``initial`` (a state file) or from freshly generated particles."""
     parents, particles = (), None
     if initial is not None:
         particles, pid = _load_state(initial, ("generate",))
         parents = (pid,)
-    result = _run(scene, "settle", out, parents, lambda: simulate.settle(scene, particles))
+    result = _run(scene, "settle", out, parents,
+                  lambda: simulate.settle(scene, particles, progress_every))
     return datasets.write(datasets.settle_dataset(result), out, "settle",
                           parameters(scene, "settle"), parents,
                           title=f"{scene.name}: settled state")
 
 
-def run_compact(scene, settled, out):
+def run_compact(scene, settled, out, progress_every=5.0):
     """Write ``compaction.nc`` from a settled state file."""
     state, pid = _load_state(settled, ("settle",))
-    result = _run(scene, "compact", out, (pid,), lambda: simulate.compact(scene, state))
+    result = _run(scene, "compact", out, (pid,),
+                  lambda: simulate.compact(scene, state, progress_every=progress_every))
     return datasets.write(datasets.compaction_dataset(result), out, "compact",
                           parameters(scene, "compact"), (pid,),
                           title=f"{scene.name}: compaction by the moving wall")
 
 
-def run_trajectory(scene, out, duration, interval, initial=None):
+def run_trajectory(scene, out, duration, interval, initial=None, progress_every=5.0):
     """Write a trajectory file: the full state every ``interval`` (s) for ``duration`` (s)."""
     parents, particles = (), generate.particles(scene)
     if initial is not None:
         particles, pid = _load_state(initial, ("generate", "settle", "compact"))
         parents = (pid,)
     frames, dt = _run(scene, "trajectory", out, parents,
-                      lambda: simulate.trajectory(scene, particles, duration, interval))
+                      lambda: simulate.trajectory(scene, particles, duration, interval,
+                                                    progress_every))
     ds = datasets.trajectory_dataset(frames)
     ds["dt"] = ((), dt, {"units": "s", "long_name": "time step"})
     return datasets.write(ds, out, "trajectory",
@@ -110,12 +113,13 @@ def scene_from_params(params, name):
 
 
 def log_to(path):
-    """Send the ``granular`` logger (progress lines included) to ``path`` and stderr."""
+    """Send stderr (so tracebacks too) and the ``granular`` logger (progress lines included)
+    to the log file ``path``: the first line of every rule script."""
     import logging
     import sys
+    sys.stderr = open(path, "a", buffering=1)
     log = logging.getLogger("granular")
-    fmt = logging.Formatter("%(asctime)s %(levelname)s %(message)s", "%H:%M:%S")
-    for h in (logging.FileHandler(path), logging.StreamHandler(sys.stderr)):
-        h.setFormatter(fmt)
-        log.addHandler(h)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s", "%H:%M:%S"))
+    log.addHandler(handler)
     log.setLevel(logging.INFO)

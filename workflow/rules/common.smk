@@ -27,5 +27,10 @@ def stage_params(stage):
     return lambda wildcards: parameters(SCENES[wildcards.scene], stage)
 
 
+for name in config["run"]:
+    if name not in SCENES:
+        raise ValueError(f"config key 'run': {name!r} is not a scene; defined: {', '.join(SCENES)}")
+
+
 def all_targets():
-    return [f"{RESULTS}/{name}/compaction.nc" for name in SCENES]
+    return [f"{RESULTS}/{name}/compaction.nc" for name in config["run"]]

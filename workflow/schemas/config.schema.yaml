@@ -21,4 +21,9 @@ properties:
       pattern: "^[A-Za-z0-9_.-]+$"
     additionalProperties:
       type: [object, "null"]
-required: [scenes]
+  run:
+    type: array
+    minItems: 1
+    items: {type: string}
+    description: names of the scenes (keys of `scenes`) this run produces
+required: [scenes, run]

@@ -1,0 +1,54 @@
+"""Throughput of the DEM step on the paper scene (N = 1980) from a settled state.
+
+    python benchmarks/throughput.py [--steps 5000] [--settled-dir results]
+
+For mu = 0 and 0.3 and each integrator, runs a fixed number of steps at dt = 1e-4 s on one
+thread and prints one JSON line per case:
+``{"case", "N", "steps", "dt", "seconds", "particle_steps_per_s"}``. The settled states are
+taken from ``results/paper_mu{mu}/settled.nc`` when the workflow has made them, else settled
+here first (about a minute each). Compilation is excluded (a warm-up run precedes timing).
+"""
+
+import argparse
+import json
+import os
+import time
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+from granular import datasets, simulate  # noqa: E402
+from granular.scene import Scene  # noqa: E402
+
+DT = 1e-4
+
+
+def settled_state(mu, folder):
+    path = os.path.join(folder, f"paper_mu{mu:g}", "settled.nc")
+    if os.path.exists(path):
+        return datasets.state_from_dataset(datasets.open_dataset(path, "settle"))
+    return simulate.settle(Scene.from_mapping({"contact": {"friction": mu}})).state
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=5000)
+    ap.add_argument("--settled-dir", default="results")
+    args = ap.parse_args()
+    for mu in (0.0, 0.3):
+        state = settled_state(mu, args.settled_dir)
+        for scheme in ("gear5", "verlet"):
+            scene = Scene.from_mapping({"contact": {"friction": mu},
+                                        "integrator": {"scheme": scheme, "dt": DT}})
+            eng = simulate.Engine(scene, state, simulate.walls_of_state(state))
+            eng.run(50 * DT, 1.0)          # compile / warm caches
+            t0 = time.perf_counter()
+            eng.run(args.steps * DT, 1.0)
+            seconds = time.perf_counter() - t0
+            print(json.dumps({"case": f"{scheme}-mu{mu:g}", "N": eng.n, "steps": args.steps,
+                              "dt": DT, "seconds": round(seconds, 4),
+                              "particle_steps_per_s": round(eng.n * args.steps / seconds)}),
+                  flush=True)
+
+
+if __name__ == "__main__":
+    main()
