@@ -20,6 +20,7 @@ log = logging.getLogger("granular")
 
 
 def _setup_logging(logfile, quiet):
+    """Attach this run's handlers; returns them so that :func:`main` can detach them."""
     fmt = logging.Formatter("%(asctime)s %(levelname)s %(message)s", "%H:%M:%S")
     handlers = [logging.StreamHandler(sys.stderr)]
     if logfile:
@@ -28,6 +29,7 @@ def _setup_logging(logfile, quiet):
         h.setFormatter(fmt)
         log.addHandler(h)
     log.setLevel(logging.WARNING if quiet else logging.INFO)
+    return handlers
 
 
 def _run(args):
@@ -66,7 +68,7 @@ def main(argv=None):
                    help="seconds of wall time between progress lines")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     args = p.parse_args(argv)
-    _setup_logging(args.log, args.quiet)
+    handlers = _setup_logging(args.log, args.quiet)
     try:
         _run(args)
     except (SceneError, TimeStepError, DatasetError) as err:
@@ -75,6 +77,10 @@ def main(argv=None):
     except SimulationError as err:
         log.error("%s", err)
         return 1
+    finally:
+        for h in handlers:
+            log.removeHandler(h)
+            h.close()
     return 0
 
 

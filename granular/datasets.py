@@ -125,18 +125,42 @@ def settle_dataset(result):
 
 
 def compaction_dataset(result):
-    """``compaction.nc``: wall reactions and wall positions over time, and the final state."""
+    """``compaction.nc``: wall reactions, Eq. 1 and Eq. 2 stresses, strain and balance over
+    time, and the final state."""
+    from . import stress
     ds = state_dataset(result.state)
-    ds = ds.assign_coords(time=xr.Variable(("time",), result.time,
-                                           {"units": "s", "long_name": "compaction time"}))
-    ds["wall_force"] = xr.Variable(("time", "wall", "i"), result.wall_force,
-                                   {"units": "N", "long_name": "force of the particles on the wall"})
-    ds["wall_position_t"] = xr.Variable(("time", "wall"), result.wall_position,
-                                        {"units": "m", "long_name": "wall coordinate over time"})
+    t = ("time",)
+    ds = ds.assign_coords(time=xr.Variable(t, result.time,
+                                           {"units": "s", "long_name": "compaction time"}),
+                          j=AXES)
+    present = ds["wall_present"].values.astype(bool)
     top = result.wall_position[:, WALL_LABELS.index("z_max")]
-    ds["top_wall_z"] = xr.Variable(("time",), top, {"units": "m", "long_name": "top wall height"})
-    ds["kinetic_energy"] = xr.Variable(("time",), result.kinetic_energy,
-                                       {"units": "J", "long_name": "kinetic energy"})
+    floor = result.box_lower[:, 2]
+    weight = result.weight
+    error, lateral = stress.vertical_balance(result.wall_force, weight)
+    eq2 = stress.eq2(result.wall_force, result.box_lower, result.box_upper, present)
+    variables = {
+        "wall_force": (("time", "wall", "i"), result.wall_force, "N",
+                       "force of the particles on the wall"),
+        "wall_position_t": (("time", "wall"), result.wall_position, "m",
+                            "wall coordinate over time"),
+        "top_wall_z": (t, top, "m", "top wall height"),
+        "vertical_strain": (t, (top - top[0]) / (top[0] - floor[0]), "1",
+                            "vertical strain: top wall travel over the initial packing height"),
+        "stress_eq1": (("time", "i", "j"), result.stress_eq1, "Pa",
+                       "stress tensor by volume averaging of contact forces (Eq. 1)"),
+        "stress_eq2": (("time", "i"), eq2, "Pa", "normal stresses from mean wall reactions (Eq. 2)"),
+        "equilibrium_error": (t, error, "1",
+                              "vertical imbalance of all wall reactions and the weight, over the weight"),
+        "lateral_weight_fraction": (t, lateral, "1",
+                                    "fraction of the weight carried by the lateral walls"),
+        "box_volume": (t, np.prod(result.box_upper - result.box_lower, axis=1), "m3",
+                       "current box volume"),
+        "kinetic_energy": (t, result.kinetic_energy, "J", "kinetic energy"),
+    }
+    for name, (dims, data, units, long_name) in variables.items():
+        ds[name] = xr.Variable(dims, data, {"units": units, "long_name": long_name})
+    ds["weight"] = xr.Variable((), weight, {"units": "N", "long_name": "weight of the particles"})
     ds["dt"] = xr.Variable((), result.dt, {"units": "s", "long_name": "time step"})
     return ds
 

@@ -34,14 +34,18 @@ def build(pos, radius, skin):
     cell = 2.0 * rmax + skin
     limit = max(_CELLS_PER_PARTICLE * n, _MIN_CELLS)
     while True:
-        dims = np.empty(3, dtype=np.int64)
-        total = 1
+        # count cells in floating point: an integer product overflows for far-flung particles
+        cells = 1.0
         for d in range(3):
-            dims[d] = int((hi[d] - lo[d]) / cell) + 1
-            total *= dims[d]
-        if total <= limit:
+            cells *= np.floor((hi[d] - lo[d]) / cell) + 1.0
+        if cells <= limit:
             break
         cell *= 1.5
+    dims = np.empty(3, dtype=np.int64)
+    total = 1
+    for d in range(3):
+        dims[d] = int((hi[d] - lo[d]) / cell) + 1
+        total *= dims[d]
     head = -np.ones(total, dtype=np.int64)
     nxt = np.empty(n, dtype=np.int64)
     cid = np.empty((n, 3), dtype=np.int64)

@@ -223,9 +223,12 @@ class Scene:
         """Read a scene from a YAML file (an empty file gives the defaults).
 
         Floats such as 3e5 and 0.3e6 are read as numbers (YAML 1.2), and duplicate keys
-        are refused. A missing file raises the usual OSError.
+        are refused. A missing or unreadable file raises SceneError naming it.
         """
-        text = Path(path).read_text(encoding="utf-8")
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise SceneError(f"scene file {str(path)!r} cannot be read: {exc}") from None
         try:
             data = yaml.load(text, Loader=_Loader)
         except yaml.YAMLError as exc:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import generate, neighbours
+from . import generate, neighbours, stress
 from .integrate import (DONE, NONFINITE, OVERLAP, REBUILD, SCHEMES, advance, evaluate,
                         kinetic_energy)
 from .scene import WALL_LABELS
@@ -370,7 +370,8 @@ class SettleResult:
 
 def settle(scene, particles=None, progress_every=5.0):
     """Stage 1: settle under gravity until the kinetic energy stays below
-    ``settle.kinetic_energy_threshold`` for a trailing ``settle.window`` (s).
+    ``settle.kinetic_energy_threshold`` for a trailing ``settle.window`` (s), and not before
+    the last requested snapshot time.
 
     Judging over a window matters: a lightly damped frictionless packing keeps a slowly
     decaying bounce whose kinetic energy passes through near-zero twice a period.
@@ -392,7 +393,7 @@ def settle(scene, particles=None, progress_every=5.0):
         kes.append(e.ke)
         for t in [t for t in pending if t not in snaps and e.time >= t - 0.5 * e.dt]:
             snaps[t] = (e.time, e.pos.copy())
-        return (e.time >= s.window - 0.5 * e.dt and len(kes) > win
+        return (e.time >= max(s.window, *pending, 0.0) - 0.5 * e.dt and len(kes) > win
                 and max(kes[-win - 1:]) < s.kinetic_energy_threshold)
 
     eng.run(s.max_time, s.sample_interval, on_sample, prog)
@@ -413,37 +414,41 @@ class CompactResult:
     time: np.ndarray          # sample times (s)
     wall_force: np.ndarray    # (time, 6, 3) force of the particles on each wall (N)
     wall_position: np.ndarray  # (time, 6) coordinate of each wall along its axis (m), NaN if absent
+    box_lower: np.ndarray     # (time, 3) box bounds (m), see stress.box_bounds
+    box_upper: np.ndarray
+    stress_eq1: np.ndarray    # (time, 3, 3) Eq. 1 over the current box (Pa)
     kinetic_energy: np.ndarray
-    samples: list             # full states at each sample when requested, else []
+    weight: float             # N: total mass times |g|
     dt: float
 
 
-def compact(scene, state, keep_samples=False, progress_every=5.0):
+def compact(scene, state, progress_every=5.0):
     """Stage 2: the wall ``compact.wall`` placed touching the outermost particle moves at
-    ``compact.velocity`` for ``compact.duration``; wall reactions sampled every
-    ``compact.sample_interval``. ``keep_samples`` also keeps the full state (contacts
-    included) at each sample, for stress analysis over time."""
+    ``compact.velocity`` for ``compact.duration``; wall reactions and Eq. 1 sampled every
+    ``compact.sample_interval``."""
     c = scene.compact
     eng = Engine(scene, state, walls_of_state(state))
     eng.place_wall(c.wall, c.velocity)
-    times, forces, positions, kes, samples = [], [], [], [], []
+    rows = {k: [] for k in ("time", "wall_force", "wall_position", "lower", "upper", "eq1", "ke")}
     prog = Progress("compact", eng.n, c.duration, progress_every)
 
     def on_sample(e):
-        times.append(e.time)
-        forces.append(e.wall_forces())
+        full = e.full_state()
+        lower, upper = stress.box_bounds(full)
         pos = np.full(len(WALL_LABELS), np.nan)
         pos[e.walls.index] = e.walls_position_now()
-        positions.append(pos)
-        kes.append(e.ke)
-        if keep_samples:
-            samples.append(e.full_state())
+        for k, v in (("time", e.time), ("wall_force", full["wall_force"]), ("wall_position", pos),
+                     ("lower", lower), ("upper", upper),
+                     ("eq1", stress.eq1(full, float(np.prod(upper - lower)))), ("ke", e.ke)):
+            rows[k].append(v)
 
     on_sample(eng)
     eng.run(c.duration, c.sample_interval, on_sample, prog)
     prog.update(eng.time, eng.step, eng.ke, force=True)
-    return CompactResult(eng.full_state(), np.array(times), np.array(forces),
-                         np.array(positions), np.array(kes), samples, eng.dt)
+    a = {k: np.array(v) for k, v in rows.items()}
+    return CompactResult(eng.full_state(), a["time"], a["wall_force"], a["wall_position"],
+                         a["lower"], a["upper"], a["eq1"], a["ke"],
+                         float(eng.mass.sum() * np.linalg.norm(eng.gravity)), eng.dt)
 
 
 def trajectory(scene, particles, duration, interval, progress_every=5.0):

@@ -95,21 +95,26 @@ def time_scales(scene, position, velocity, radius, mass):
     kn_coef, kt_coef = law_coefficients(scene.material)
     hertz = scene.contact.alpha == 1.5
     v_imp = impact_velocity(scene, position, velocity, radius)
-    # m_ij/R_ij of any pair is a weighted mean of the partners' m/R, so a particle against a
-    # wall (or its own twin) with the smallest m/R is the stiffest contact.
+    # m_ij/R_ij of any pair is a weighted mean of the partners' m/R, so the particle with the
+    # smallest m/R sets the stiffest contact: against a wall (m_ij = m, R_ij = R) or against
+    # its twin (m/2, R/2). Both are equal for Hooke; for Hertz the twin is the faster one.
     i = int(np.argmin(mass / radius))
-    m, r = float(mass[i]), float(radius[i])
-    h_ref = scene.guard.max_overlap_fraction * r    # the largest overlap a run may reach
-    if hertz:
-        h_imp = (5.0 * m * v_imp ** 2 / (4.0 * kn_coef * sqrt(r))) ** 0.4
-        estar = 0.75 * kn_coef
-        t_c = 2.87 * (m * m / (r * estar * estar * v_imp)) ** 0.2
-        w_n = sqrt(1.5 * kn_coef * sqrt(r * max(h_ref, h_imp)) / m)
-    else:
-        w_n = sqrt(kn_coef * r / m)
-        damp = 0.5 * scene.contact.damping_normal
-        t_c = pi / sqrt(max(w_n * w_n - damp * damp, 1e-300))
-    w_t = sqrt(3.5 * kt_coef * sqrt(r * h_ref) / m) if scene.frictional else 0.0
+    m0, r0 = float(mass[i]), float(radius[i])
+    h_ref = scene.guard.max_overlap_fraction * r0    # the largest overlap a run may reach
+    t_c, w_n = np.inf, 0.0
+    for m, r in ((m0, r0), (0.5 * m0, 0.5 * r0)):
+        if hertz:
+            estar = 0.75 * kn_coef
+            h_imp = (5.0 * m * v_imp ** 2 / (4.0 * kn_coef * sqrt(r))) ** 0.4
+            t_c = min(t_c, 2.87 * (m * m / (r * estar * estar * v_imp)) ** 0.2)
+            w_n = max(w_n, sqrt(1.5 * kn_coef * sqrt(r * max(h_ref, h_imp)) / m))
+        else:
+            w = sqrt(kn_coef * r / m)
+            damp = 0.5 * scene.contact.damping_normal
+            t_c = min(t_c, pi / sqrt(max(w * w - damp * damp, 1e-300)))
+            w_n = max(w_n, w)
+    # tangential: the twin pair, each sphere free to roll: 1/m_eff = 2 (1/m + R^2/I) = 7/m
+    w_t = sqrt(7.0 * kt_coef * sqrt(0.5 * r0 * h_ref) / m0) if scene.frictional else 0.0
     scheme = scene.integrator.scheme
     bound = stability_limit(scheme, round(min(0.5 * scene.contact.damping_normal / w_n, 5.0), 6)) / w_n
     if w_t > 0.0:

@@ -95,11 +95,14 @@ def test_damped_hooke_impact(explicit_scene, sample_run, scheme, target):
     e = math.exp(-gamma * t_c / 2.0)
     assert eng.dt == pytest.approx(sc.integrator.dt_fraction * t_c, rel=1e-9)   # dt auto
 
+    # Verlet's damping force uses half-step velocities and jumps to zero at separation within
+    # a step: errors of order gamma_n dt ~ 0.5 %, depending on where in a step contact ends
+    tol = {"gear5": 1e-3, "verlet": 5e-3}[scheme]
     t_on, t_off = contact_times(t, h)
-    assert t_off - t_on == pytest.approx(t_c, rel=5e-3)
+    assert t_off - t_on == pytest.approx(t_c, rel=tol)
     assert vn[0] == pytest.approx(-SPEED, rel=1e-12)       # approaching, no force yet
     assert h[-1] < 0.0
-    assert vn[-1] / SPEED == pytest.approx(e, rel=5e-3)    # separation speed / approach speed
+    assert vn[-1] / SPEED == pytest.approx(e, rel=tol)     # separation speed / approach speed
 
 
 # ---------------------------------------------------------------- undamped Hertz impacts
@@ -155,12 +158,13 @@ def test_gear5_beats_verlet_on_smooth_hertz_impact(explicit_scene, sample_run):
 # ---------------------------------------------------------------- sphere at rest on the floor
 
 
+@pytest.mark.parametrize("friction", [0.0, 0.3])   # the frictionless and the general kernel
 @pytest.mark.parametrize("scheme", SCHEMES)
-def test_sphere_resting_on_floor(explicit_scene, sample_run, scheme):
+def test_sphere_resting_on_floor(explicit_scene, sample_run, scheme, friction):
     """Static balance on the floor: overlap h = m g/k with k = kn_coef R, floor loaded by -m g."""
     r, g = 0.05, 9.81
     sc = explicit_scene([[0.3, 0.2, r]], r, box={"walls": ["z_min"]}, gravity=[0.0, 0.0, -g],
-                        contact={"alpha": 1, "friction": 0.0, "damping_normal": 60.0},
+                        contact={"alpha": 1, "friction": friction, "damping_normal": 60.0},
                         integrator={"scheme": scheme})
     m = sphere_mass(sc.material, r)
     h_static = m * g / (kn_coef(sc.material) * r)
@@ -196,11 +200,12 @@ def test_sliding_sphere_starts_rolling(explicit_scene, sample_run, scheme):
     assert sphere_mass(sc.material, R) == pytest.approx(m, rel=1e-12)
     _, rows = sample_run(sc, 0.4, every=1e-3,
                          probe=lambda e: (e.time, e.vel[0].copy(), e.omega[0].copy(),
-                                          e.pos[0, 2]))
+                                          e.pos[0, 2], e.wall_forces()[4].copy()))
     t = np.array([r[0] for r in rows])
     v = np.array([r[1] for r in rows])
     w = np.array([r[2] for r in rows])
     z = np.array([r[3] for r in rows])
+    floor = np.array([r[4] for r in rows])
     t_star = 2.0 * v0 / (7.0 * mu * g)
 
     # no bouncing, no sideways motion, spin only about +y (rolling towards +x)
@@ -208,10 +213,14 @@ def test_sliding_sphere_starts_rolling(explicit_scene, sample_run, scheme):
     np.testing.assert_allclose(v[:, 1:], 0.0, atol=1e-9)
     np.testing.assert_allclose(w[:, [0, 2]], 0.0, atol=1e-9)
 
-    sliding = t < 0.9 * t_star
+    sliding = (t > 0.0) & (t < 0.9 * t_star)
+    # while sliding the sphere pushes the floor down by m g and drags it forward by mu m g
+    np.testing.assert_allclose(floor[sliding], np.tile([mu * m * g, 0.0, -m * g], (sliding.sum(), 1)),
+                               rtol=0, atol=1e-6 * m * g)
     slope_v = np.polyfit(t[sliding], v[sliding, 0], 1)[0]
     slope_w = np.polyfit(t[sliding], w[sliding, 1], 1)[0]
-    assert slope_v == pytest.approx(-mu * g, rel=1e-3)
+    assert slope_v == pytest.approx(-mu * g, rel=1e-6)
+    # lever R, to O(h/R) ~ 1e-4 (the wall contact point sits on the floor plane)
     assert slope_w == pytest.approx(5.0 * mu * g / (2.0 * R), rel=1e-3)
 
     # transition: the slip velocity of the contact point, v - w R, first reaches zero
@@ -219,7 +228,7 @@ def test_sliding_sphere_starts_rolling(explicit_scene, sample_run, scheme):
     k = int(np.argmax(slip <= 0.0))
     assert k > 0
     t_cross = t[k - 1] + (t[k] - t[k - 1]) * slip[k - 1] / (slip[k - 1] - slip[k])
-    assert t_cross == pytest.approx(t_star, rel=2e-2)
+    assert t_cross == pytest.approx(t_star, rel=5e-3)
 
     rolling = t > 3.0 * t_star
     assert v[-1, 0] == pytest.approx(5.0 / 7.0 * v0, rel=1e-2)

@@ -131,6 +131,13 @@ def test_clusters_spread_over_a_huge_region():
     assert pairs and all(i // 40 == j // 40 for i, j in pairs)
 
 
+@pytest.mark.parametrize("distance", [1e4, 1e6, 1e8])
+def test_two_far_apart_particles_and_a_touching_pair(distance):
+    """A particle flung far along all three axes does not break the search for the others."""
+    pos = np.array([[0.0, 0.0, 0.0], [distance, distance, distance], [0.05, 0.0, 0.0]])
+    build_and_compare(pos, np.full(3, 0.03), 0.003)
+
+
 def test_far_outliers_with_a_packing():
     """A packing plus a few particles flung far away along each axis and at negative coordinates."""
     rng = np.random.default_rng(21)
@@ -221,20 +228,27 @@ def test_carry_history_identity():
 def test_needs_rebuild_semantics():
     """Rebuild iff some particle may pass skin/2 from its build position within the next step."""
     skin, dt = 0.01, 1e-4
+    half = 0.5 * skin
     ref = np.zeros((3, 3))
     still = np.zeros((3, 3))
     moved = np.zeros((3, 3))
     assert not neighbours.needs_rebuild(moved, ref, still, dt, skin)          # nothing moved
-    moved[1, 0] = 0.49 * 0.5 * skin
+    moved[1, 0] = 0.99 * half
     assert not neighbours.needs_rebuild(moved, ref, still, dt, skin)          # below skin/2
-    moved[1, 0] = 0.51 * 0.5 * skin
+    moved[1, 0] = 1.01 * half
     assert neighbours.needs_rebuild(moved, ref, still, dt, skin)              # past skin/2
-    # diagonal displacement: its length counts, not a component
+    moved[1, 0] = -1.01 * half
+    assert neighbours.needs_rebuild(moved, ref, still, dt, skin)              # either direction
+    # a diagonal displacement counts by its length, not by its components
     moved = np.zeros((3, 3))
-    moved[2] = 0.6 * 0.5 * skin / np.sqrt(3) * np.ones(3) * np.sqrt(3)
+    moved[2] = 0.8 * half * np.ones(3)                                        # length 1.39 half
     assert neighbours.needs_rebuild(moved, ref, still, dt, skin)
-    moved[2] = 0.4 * 0.5 * skin / np.sqrt(3) * np.ones(3)
+    moved[2] = 0.55 * half * np.ones(3)                                       # length 0.95 half
     assert not neighbours.needs_rebuild(moved, ref, still, dt, skin)
+    # measured from the reference positions, not from the origin
+    ref = np.full((3, 3), 7.0)
+    assert not neighbours.needs_rebuild(ref + 0.9 * half / np.sqrt(3), ref, still, dt, skin)
+    assert neighbours.needs_rebuild(np.zeros((3, 3)), ref, still, dt, skin)
 
 
 def test_needs_rebuild_looks_ahead_with_the_velocity():
