@@ -22,3 +22,12 @@ scenes:
 
 # the scenes this run produces
 run: [paper_mu0, paper_mu0.3]
+
+# representative spheres and the interpolated stress field (paper, section 3.3)
+analysis:
+  spheres:
+    state: settled      # the paper's Figs. 9-10: the end of the first stage
+    spacing: 0.1        # m
+    radius: 0.1         # m
+  field:
+    spacing: 0.02       # m

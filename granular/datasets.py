@@ -267,3 +267,28 @@ def open_dataset(path, stage=None):
                            f"expected {stage!r}")
     ds.encoding["source"] = path
     return ds
+
+
+def spheres_dataset(axes, index, centres, radius, measured, lower, upper):
+    """``spheres.nc``: the representative spheres of :func:`granular.spheres.lattice`."""
+    s = ("sphere",)
+    v = lambda dims, data, units, long_name: xr.Variable(dims, np.asarray(data),   # noqa: E731
+                                                         {"units": units, "long_name": long_name})
+    ds = xr.Dataset(
+        {"center": v(("sphere", "i"), centres, "m", "centre of the representative sphere"),
+         "sphere_radius": v(s, np.full(len(centres), radius), "m", "radius of the sphere"),
+         "volume": v(s, measured["volume"], "m3", "sphere volume clipped by the walls"),
+         "solid_volume": v(s, measured["solid_volume"], "m3",
+                           "volume of material in the sphere, overlaps excluded"),
+         "porosity": v(s, measured["porosity"], "1", "porosity of the sphere"),
+         "n_particles": v(s, measured["n_particles"], "1", "particles with centre in the sphere"),
+         "stress": v(("sphere", "i", "j"), measured["stress"], "Pa",
+                     "measurement-sphere stress tensor"),
+         "lattice_index": v(("sphere", "axis"), index, "1", "index of the sphere on the lattice"),
+         "box_lower": v(("i",), lower, "m", "lower box corner"),
+         "box_upper": v(("i",), upper, "m", "upper box corner"),
+         "lattice_x": v(("lattice_x",), axes[0], "m", "lattice x coordinates"),
+         "lattice_y": v(("lattice_y",), axes[1], "m", "lattice y coordinates"),
+         "lattice_z": v(("lattice_z",), axes[2], "m", "lattice z coordinates")},
+        coords={"i": AXES, "j": AXES, "axis": AXES})
+    return ds

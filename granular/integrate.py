@@ -155,7 +155,8 @@ def advance(n_steps, scheme, frictional, dt, step0,
 
     Wall ``w`` sits at ``w_offset0[w] + w_speed[w] * t`` with ``t = (step0 + k) dt`` the
     stage time, so a resumed run puts walls exactly where an uninterrupted one does. Returns
-    ``(steps_done, status, max_overlap_ratio, particle, kinetic_energy)``; status is DONE,
+    ``(steps_done, status, max_overlap_ratio, particle, kinetic_energy)`` (the ratio is the
+    largest over the steps done, or the offending step's for the guard); status is DONE,
     REBUILD (list must be rebuilt before the next step), OVERLAP or NONFINITE (the guard:
     the state is that after the offending step).
     """
@@ -164,6 +165,7 @@ def advance(n_steps, scheme, frictional, dt, step0,
     no_vec = np.zeros((0, 3))
     worst = 0.0
     worst_p = -1
+    peak = 0.0        # largest overlap ratio over all steps of this call
     ke = 0.0
     for k in range(n_steps):
         t_next = (step0 + k + 1) * dt
@@ -195,10 +197,11 @@ def advance(n_steps, scheme, frictional, dt, step0,
                 _set_acceleration(alpha, torque, inv_inertia, zero_gravity)
                 _half_kick(omega, alpha, dt)
         ke = kinetic_energy(vel, omega, mass, inertia)
+        peak = max(peak, worst)
         if not np.isfinite(ke):
             return k + 1, NONFINITE, worst, worst_p, ke
         if worst > max_overlap:
             return k + 1, OVERLAP, worst, worst_p, ke
         if needs_rebuild(pos, nl_ref, vel, dt, skin):
-            return k + 1, REBUILD, worst, worst_p, ke
-    return n_steps, DONE, worst, worst_p, ke
+            return k + 1, REBUILD, peak, worst_p, ke
+    return n_steps, DONE, peak, worst_p, ke

@@ -123,3 +123,34 @@ def log_to(path):
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s", "%H:%M:%S"))
     log.addHandler(handler)
     log.setLevel(logging.INFO)
+
+
+def run_spheres(state_file, out, spacing, radius):
+    """Write ``spheres.nc``: representative spheres of ``radius`` (m) on a lattice of
+    ``spacing`` (m) through the final state of ``state_file`` (settled or compaction)."""
+    from . import spheres, stress
+    state, pid = _load_state(state_file, ("settle", "compact"))
+    axes, index, centres, measured = spheres.lattice(state, spacing, radius)
+    lower, upper = stress.box_bounds(state)
+    return datasets.write(datasets.spheres_dataset(axes, index, centres, radius, measured,
+                                                   lower, upper),
+                          out, "spheres", {"spacing": spacing, "radius": radius}, (pid,),
+                          title="representative spheres")
+
+
+def run_field(spheres_file, out, spacing):
+    """Write ``field.nc``: the sphere stresses interpolated by 3-D cubic splines onto a grid
+    of about ``spacing`` (m) from wall to wall, with principal stresses and directions."""
+    import numpy as np
+
+    from . import field
+    ds = datasets.open_dataset(spheres_file, "spheres")
+    axes = [ds[f"lattice_{a}"].values for a in "xyz"]
+    lattice = np.zeros(tuple(len(a) for a in axes) + (3, 3))
+    ix = ds["lattice_index"].values
+    lattice[ix[:, 0], ix[:, 1], ix[:, 2]] = ds["stress"].values
+    grid = [field.grid_for_box(lo, hi, spacing)
+            for lo, hi in zip(ds["box_lower"].values, ds["box_upper"].values)]
+    out_ds = field.field_dataset(*axes, lattice, *grid)
+    return datasets.write(out_ds, out, "field", {"spacing": spacing},
+                          (ds.attrs["dataset_id"],), title="stress field by cubic splines")

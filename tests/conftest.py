@@ -37,6 +37,7 @@ def sample_run():
     ``every`` seconds (default: every step) and returns ``(engine, list of probe results)``."""
 
     def run(scene, duration, every=None, dt=None, probe=None):
+        probe = probe or (lambda e: None)
         eng = simulate.Engine(scene, generate.particles(scene), dt=dt)
         out = [probe(eng)]
         eng.run(duration, eng.dt if every is None else every, lambda e: out.append(probe(e)))

@@ -12,7 +12,7 @@ CORNERS = np.array(list(itertools.product((0.0, 1.0), repeat=3)))
 
 
 def momenta(e):
-    """Total linear momentum and angular momentum about the origin, sum m x × v + I w (I = 2/5 m R^2)."""
+    """Linear momentum and angular momentum about the origin, sum m x × v + I w (I = 2/5 m R^2)."""
     inertia = 0.4 * e.mass * e.radius ** 2
     p = (e.mass[:, None] * e.vel).sum(axis=0)
     l_orbit = (e.mass[:, None] * np.cross(e.pos, e.vel)).sum(axis=0)
@@ -33,7 +33,7 @@ def new_contacts(seen):
 
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_momentum_of_colliding_cluster(explicit_scene, sample_run, scheme):
-    """Contact forces are equal and opposite with consistent torques: P and L (orbital + spin) are conserved."""
+    """Equal and opposite contact forces with consistent torques conserve P and L (orbit + spin)."""
     rng = np.random.default_rng(11)
     centre = np.array([0.1, -0.05, 0.07])       # off the origin: orbital terms matter
     position = centre + (CORNERS - 0.5) * 0.09 + rng.uniform(-0.01, 0.01, (8, 3))
@@ -87,7 +87,7 @@ def elastic_energy(e, kn_coef, upper):
 
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_energy_of_elastic_gas_in_a_box(explicit_scene, sample_run, scheme):
-    """Without damping and friction, kinetic + Hooke elastic energy (k h^2/2 per contact) stays constant."""
+    """Without damping and friction, kinetic + elastic energy (k h^2/2 per contact) is constant."""
     rng = np.random.default_rng(7)
     side = 0.3
     position = 0.075 + CORNERS * 0.15 + rng.uniform(-0.02, 0.02, (8, 3))

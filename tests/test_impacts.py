@@ -83,7 +83,7 @@ def peak(h):
 @pytest.mark.parametrize("target", ["pair", "wall"])
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_damped_hooke_impact(explicit_scene, sample_run, scheme, target):
-    """Linear spring-dashpot: t_c = pi/omega_d, omega_d^2 = k/m_ij - gamma_n^2/4, e = exp(-gamma_n t_c/2)."""
+    """Spring-dashpot: t_c = pi/w_d, w_d^2 = k/m_ij - gamma_n^2/4, e = exp(-gamma_n t_c/2)."""
     contact = {"alpha": 1, "friction": 0.0, "damping_normal": 60.0}
     sc, m_ij, r_ij = impact_scene(explicit_scene, target, scheme, contact)
     eng, rows = sample_run(sc, 0.03, probe=normal_probe(target))
@@ -112,7 +112,8 @@ def hertz_theory(material, m_ij, r_ij, v):
     """(h_max, t_c exact, t_c of REFERENCE.md's 2.87 formula) of an undamped Hertz impact."""
     e_star = material.youngs_modulus / (2.0 * (1.0 - material.poisson_ratio ** 2))
     h_max = (15.0 * m_ij * v ** 2 / (16.0 * e_star * math.sqrt(r_ij))) ** 0.4
-    # energy: m/2 h'^2 + (2/5)(4/3) E* sqrt(R) h^(5/2) = m v^2/2, so t_c = 2 (h_max/v) int_0^1 dx/sqrt(1-x^2.5)
+    # energy: m/2 h'^2 + (2/5)(4/3) E* sqrt(R) h^(5/2) = m v^2/2,
+    # so t_c = 2 (h_max/v) int_0^1 dx/sqrt(1 - x^2.5)
     integral = quad(lambda x: 1.0 / math.sqrt(1.0 - x ** 2.5), 0.0, 1.0)[0]
     t_c = 2.0 * integral * h_max / v
     t_c_287 = 2.87 * (m_ij ** 2 / (r_ij * e_star ** 2 * v)) ** 0.2
@@ -131,7 +132,7 @@ def hertz_impact(explicit_scene, sample_run, scheme, target, dt=None):
 @pytest.mark.parametrize("target", ["pair", "wall"])
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_undamped_hertz_impact(explicit_scene, sample_run, scheme, target):
-    """Hertz: h_max = (15 m* v^2/(16 E* sqrt R*))^(2/5), t_c ~ 2.87 (m*^2/(R* E*^2 v))^(1/5), elastic rebound."""
+    """Hertz: h_max = (15 m* v^2/(16 E* sqrt R*))^0.4, t_c ~ 2.87 (m*^2/(R* E*^2 v))^0.2, v out = v in."""
     sc, m_ij, r_ij, t, h, vn = hertz_impact(explicit_scene, sample_run, scheme, target)
     h_max, t_c, t_c_287 = hertz_theory(sc.material, m_ij, r_ij, SPEED)
     t_on, t_off = contact_times(t, h)
@@ -143,7 +144,7 @@ def test_undamped_hertz_impact(explicit_scene, sample_run, scheme, target):
 
 
 def test_gear5_beats_verlet_on_smooth_hertz_impact(explicit_scene, sample_run):
-    """At equal dt Gear-5 follows the smooth Hertz contact more closely than Verlet (h_max and t_c)."""
+    """At equal dt Gear-5 follows a smooth Hertz contact more closely than Verlet (h_max, t_c)."""
     err = {}
     for scheme in SCHEMES:
         sc, m_ij, r_ij, t, h, vn = hertz_impact(explicit_scene, sample_run, scheme, "pair",
@@ -169,7 +170,7 @@ def test_sphere_resting_on_floor(explicit_scene, sample_run, scheme, friction):
     m = sphere_mass(sc.material, r)
     h_static = m * g / (kn_coef(sc.material) * r)
     # released touching the floor at rest: a damped oscillation (gamma_n/2 = 30/s) about h_static
-    eng, _ = sample_run(sc, 1.0, every=0.1, probe=lambda e: None)
+    eng, _ = sample_run(sc, 1.0, every=0.1)
     assert r - eng.pos[0, 2] == pytest.approx(h_static, rel=1e-6)
     np.testing.assert_allclose(eng.pos[0, :2], [0.3, 0.2], rtol=0, atol=1e-12)
     reaction = eng.wall_forces()
@@ -185,7 +186,7 @@ def test_sphere_resting_on_floor(explicit_scene, sample_run, scheme, friction):
 
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_sliding_sphere_starts_rolling(explicit_scene, sample_run, scheme):
-    """Sliding without spin: v' = -mu g, w' = 5 mu g/(2R) until t* = 2 v0/(7 mu g), then rolling at 5 v0/7."""
+    """Sliding: v' = -mu g, w' = 5 mu g/(2R) until t* = 2 v0/(7 mu g), then rolling at 5 v0/7."""
     mu, g, v0 = 0.3, 9.81, 1.0
     young = 1.0e7
     material = {"youngs_modulus": young, "poisson_ratio": 0.3, "shear_modulus": young / 2.6}
@@ -215,8 +216,8 @@ def test_sliding_sphere_starts_rolling(explicit_scene, sample_run, scheme):
 
     sliding = (t > 0.0) & (t < 0.9 * t_star)
     # while sliding the sphere pushes the floor down by m g and drags it forward by mu m g
-    np.testing.assert_allclose(floor[sliding], np.tile([mu * m * g, 0.0, -m * g], (sliding.sum(), 1)),
-                               rtol=0, atol=1e-6 * m * g)
+    drag = np.tile([mu * m * g, 0.0, -m * g], (sliding.sum(), 1))
+    np.testing.assert_allclose(floor[sliding], drag, rtol=0, atol=1e-6 * m * g)
     slope_v = np.polyfit(t[sliding], v[sliding, 0], 1)[0]
     slope_w = np.polyfit(t[sliding], w[sliding, 1], 1)[0]
     assert slope_v == pytest.approx(-mu * g, rel=1e-6)

@@ -7,6 +7,7 @@ from granular.stages import parameters
 validate(config, "../schemas/config.schema.yaml")
 
 RESULTS = config["results"]
+ANALYSIS = config["analysis"]
 
 
 def scene(name):
@@ -33,4 +34,5 @@ for name in config["run"]:
 
 
 def all_targets():
-    return [f"{RESULTS}/{name}/compaction.nc" for name in config["run"]]
+    return [f"{RESULTS}/{name}/{f}.nc" for name in config["run"]
+            for f in ("compaction", "field")]

@@ -26,4 +26,38 @@ properties:
     minItems: 1
     items: {type: string}
     description: names of the scenes (keys of `scenes`) this run produces
+  analysis:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      spheres:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          state:
+            enum: [settled, compaction]
+            default: settled
+            description: the state the spheres measure (the paper's Figs. 9-10 use the settled one)
+          spacing:
+            type: number
+            exclusiveMinimum: 0
+            default: 0.1
+            description: lattice spacing of the representative spheres (m)
+          radius:
+            type: number
+            exclusiveMinimum: 0
+            default: 0.1
+            description: radius of each representative sphere (m)
+      field:
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          spacing:
+            type: number
+            exclusiveMinimum: 0
+            default: 0.02
+            description: spacing of the interpolation grid (m)
 required: [scenes, run]

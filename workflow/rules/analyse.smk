@@ -1,0 +1,32 @@
+# spheres -> field: the stress inside the packing (paper, section 3.3).
+
+
+rule spheres:
+    input:
+        lambda wildcards: f"{RESULTS}/{wildcards.scene}/{ANALYSIS['spheres']['state']}.nc",
+    output:
+        f"{RESULTS}/{{scene}}/spheres.nc",
+    params:
+        spacing=ANALYSIS["spheres"]["spacing"],
+        radius=ANALYSIS["spheres"]["radius"],
+    log:
+        f"{RESULTS}/{{scene}}/logs/spheres.log",
+    benchmark:
+        f"{RESULTS}/{{scene}}/benchmarks/spheres.tsv"
+    script:
+        "../scripts/spheres.py"
+
+
+rule field:
+    input:
+        f"{RESULTS}/{{scene}}/spheres.nc",
+    output:
+        f"{RESULTS}/{{scene}}/field.nc",
+    params:
+        spacing=ANALYSIS["field"]["spacing"],
+    log:
+        f"{RESULTS}/{{scene}}/logs/field.log",
+    benchmark:
+        f"{RESULTS}/{{scene}}/benchmarks/field.tsv"
+    script:
+        "../scripts/field.py"
