@@ -149,8 +149,7 @@ def run_field(spheres_file, out, spacing):
     lattice = np.zeros(tuple(len(a) for a in axes) + (3, 3))
     ix = ds["lattice_index"].values
     lattice[ix[:, 0], ix[:, 1], ix[:, 2]] = ds["stress"].values
-    grid = [field.grid_for_box(lo, hi, spacing)
-            for lo, hi in zip(ds["box_lower"].values, ds["box_upper"].values)]
+    grid = field.grid_for_box(ds["box_lower"].values, ds["box_upper"].values, spacing)
     out_ds = field.field_dataset(*axes, lattice, *grid)
     return datasets.write(out_ds, out, "field", {"spacing": spacing},
                           (ds.attrs["dataset_id"],), title="stress field by cubic splines")
