@@ -105,3 +105,19 @@ def vertical_balance(wall_force, weight):
     top = wf[..., WALL_LABELS.index("z_max"), 2]
     lateral = -wf[..., :4, 2].sum(axis=-1)
     return np.abs(bottom - top + lateral - weight) / weight, lateral / weight
+
+
+def particle_force_sum(state, walls=False):
+    """Sum of the contact force magnitudes on each particle (N), shape (N,): the paper's
+    Sigma_{j != i} |F_ij| of Figs. 3 and 6 (particle-particle contacts; wall contacts too
+    with ``walls=True``)."""
+    n = len(state["position"])
+    first = np.asarray(state["contact_first"], np.int64)
+    second = np.asarray(state["contact_second"], np.int64)
+    mag = np.linalg.norm(np.asarray(state["contact_force"], float).reshape(-1, 3), axis=1)
+    out = np.zeros(n)
+    pair = second >= 0
+    keep = np.ones(len(first), bool) if walls else pair
+    np.add.at(out, first[keep], mag[keep])
+    np.add.at(out, second[pair], mag[pair])
+    return out
