@@ -1,27 +1,48 @@
-# The default run: the paper's two scenes (Balevičius & Markauskas 2007, section 3.2).
-# `base` is a scene (keys of granular/schemas/scene.schema.yaml; omitted keys take the
-# paper's values); each entry of `scenes` overrides parts of it.
+# The default run: the paper's two scenes (Balevičius & Markauskas 2007, section 3.2) and a
+# friction x particle-count sweep. Validated against workflow/schemas/config.schema.yaml.
 results: results
 
+# The scene every entry below starts from: keys of granular/schemas/scene.schema.yaml (units SI);
+# omitted keys take the paper's values.
 base:
   particles:
     count: 1980
     radius_min: 0.030
     radius_max: 0.035
     total_mass: 143.7
+    cell_size: 0.1
   box:
     lower: [0.0, 0.0, 0.0]
     upper: [0.7, 0.6, null]
     walls: [x_min, x_max, y_min, y_max, z_min]
 
+# Named scenes: `scene` overrides the base; `outputs` lists what the scene wants (the DAG holds
+# only the rules these need): initial, settled, compaction, spheres, field, figures, vtp;
+# `reference` names the paper's case (workflow/data/paper_values.yaml) for the tables.
 scenes:
   paper_mu0:
-    contact: {friction: 0.0}
+    scene: {contact: {friction: 0.0}}
+    outputs: [figures, vtp]
+    reference: mu0
   paper_mu0.3:
-    contact: {friction: 0.3}
+    scene: {contact: {friction: 0.3}}
+    outputs: [figures, vtp]
+    reference: mu0.3
 
-# the scenes this run produces
+# Sweeps: every combination of friction, count and seed is a case under results/sweeps/{name}/.
+# Count changes at fixed box and total mass; radii and generation cell scale by
+# (base count/N)^(1/3) unless keep_radii is true.
+sweeps:
+  default:
+    friction: [0.0, 0.1, 0.3, 0.5]
+    count: [1980, 4000, 8000]
+    seeds: [1]
+    keep_radii: false
+    scene: {}
+
+# what this run produces
 run: [paper_mu0, paper_mu0.3]
+run_sweeps: [default]
 
 # representative spheres and the interpolated stress field (paper, section 3.3)
 analysis:

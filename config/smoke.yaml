@@ -1,22 +1,52 @@
-# A tiny scene through the same pipeline, for CI (seconds):
+# A tiny scene through the whole pipeline, for CI (about a minute):
 #   snakemake -c 2 --configfile config/smoke.yaml
-# Snakemake merges this file into config/config.yaml, so the smoke scenes carry all their
-# overrides themselves and `run` (a list, which replaces the default one) selects them.
+# Snakemake merges this file into config/config.yaml; `run` and `run_sweeps` (lists replace
+# lists) select the smoke scenes and sweep.
 results: results/smoke
 
 scenes:
   smoke_mu0: &smoke
-    particles: {count: 12, total_mass: null}
-    box: {upper: [0.3, 0.2, null]}
-    settle:
-      kinetic_energy_threshold: 5.0e-5
-      window: 0.2
-      max_time: 10.0
-      snapshot_times: [0.2]
-    compact: {duration: 0.1}
-    contact: {friction: 0.0}
+    scene:
+      particles: {count: 24, total_mass: null}
+      box: {upper: [0.3, 0.2, null]}
+      settle:
+        kinetic_energy_threshold: 5.0e-5
+        window: 0.2
+        max_time: 10.0
+        snapshot_times: [0.2]
+      compact: {duration: 0.1}
+      contact: {friction: 0.0}
+    outputs: [figures, vtp]
+    reference: mu0
   smoke_mu0.3:
     <<: *smoke
-    contact: {friction: 0.3}
+    scene:
+      particles: {count: 24, total_mass: null}
+      box: {upper: [0.3, 0.2, null]}
+      settle:
+        kinetic_energy_threshold: 5.0e-5
+        window: 0.2
+        max_time: 10.0
+        snapshot_times: [0.2]
+      compact: {duration: 0.1}
+      contact: {friction: 0.3}
+    reference: mu0.3
+
+sweeps:
+  smoke:
+    friction: [0.0, 0.3]
+    count: [24, 36]
+    seeds: [1, 2]
+    keep_radii: true
+    scene:
+      particles: {count: 24, total_mass: null}
+      box: {upper: [0.3, 0.2, null]}
+      settle: {kinetic_energy_threshold: 5.0e-5, window: 0.2, max_time: 10.0, snapshot_times: []}
+      compact: {duration: 0.05}
 
 run: [smoke_mu0, smoke_mu0.3]
+run_sweeps: [smoke]
+
+analysis:
+  spheres: {state: settled, spacing: 0.1, radius: 0.1}
+  field: {spacing: 0.05}

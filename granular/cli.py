@@ -1,5 +1,11 @@
 """Command line: ``granular run SCENE.yaml --stage settle --out settled.nc`` and friends.
 
+Data access: ``granular catalog [--results DIR] [--write]`` lists the datasets under a
+results folder (and writes ``DIR/catalog.csv``); ``granular lineage FILE [--results DIR]``
+prints the chain of datasets a file was made from, with their parameters; ``granular vtp
+STATE.nc OUT.vtp [--walls WALLS.vtp]`` converts a state for ParaView
+(:mod:`granular.paraview`).
+
 Progress of a long run (simulated time, steps per second, kinetic energy) goes to the terminal
 and, with ``--log FILE``, to a log file as well. Errors in the scene or in an input file are
 reported in one line naming the key or file, with exit status 2; a run stopped by the guard or
@@ -8,6 +14,7 @@ by settling's time limit exits with status 1 and keeps its last good state.
 
 import argparse
 import logging
+import os
 import sys
 
 from . import __version__, stages
@@ -51,6 +58,37 @@ def _run(args):
     log.info("wrote %s (dataset_id %s)", args.out, did)
 
 
+def _catalog(args):
+    from . import catalog
+    errors = []
+    if args.write:
+        rows = catalog.write(args.results, errors=errors)
+    else:
+        rows = catalog.build(args.results, errors=errors)
+    if rows:
+        print(catalog.format_table(rows))
+    else:
+        print(f"no granular datasets under {args.results}")
+    for path, message in errors:
+        print(f"skipped: {message}", file=sys.stderr)
+    if args.write:
+        log.info("wrote %s (%d datasets)", os.path.join(args.results, catalog.CATALOG_NAME),
+                 len(rows))
+
+
+def _lineage(args):
+    from . import catalog
+    chain = catalog.lineage(args.file, args.results)
+    print(catalog.format_lineage(chain))
+
+
+def _vtp(args):
+    from . import paraview
+    n = paraview.state_file_to_vtp(args.state, args.out, args.walls)
+    log.info("wrote %s (%d particles)%s", args.out, n,
+             f" and {args.walls}" if args.walls else "")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog="granular", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"granular {__version__}")
@@ -67,10 +105,21 @@ def main(argv=None):
     r.add_argument("--progress-every", type=float, default=5.0,
                    help="seconds of wall time between progress lines")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    c = sub.add_parser("catalog", help="list the datasets under a results folder")
+    c.add_argument("--results", default="results", help="results folder (default: results)")
+    c.add_argument("--write", action="store_true", help="also write RESULTS/catalog.csv")
+    g = sub.add_parser("lineage", help="the datasets a file was made from, with parameters")
+    g.add_argument("file", help="a granular netCDF file")
+    g.add_argument("--results", help="results folder to look for parents in (default: the "
+                   "nearest folder above FILE with a catalog.csv, else FILE's grandparent)")
+    v = sub.add_parser("vtp", help="convert a state file to VTK PolyData for ParaView")
+    v.add_argument("state", help="state file (initial.nc, settled.nc, compaction.nc)")
+    v.add_argument("out", help="output .vtp file")
+    v.add_argument("--walls", help="also write the box walls (quads) to this .vtp file")
     args = p.parse_args(argv)
-    handlers = _setup_logging(args.log, args.quiet)
+    handlers = _setup_logging(getattr(args, "log", None), getattr(args, "quiet", False))
     try:
-        _run(args)
+        {"run": _run, "catalog": _catalog, "lineage": _lineage, "vtp": _vtp}[args.command](args)
     except (SceneError, TimeStepError, DatasetError) as err:
         log.error("%s", err)
         return 2

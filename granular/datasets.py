@@ -13,6 +13,7 @@ Every file carries the global attributes ``Conventions``, ``title``, ``granular_
 temporary name in its folder and renamed, so a reader never sees it half-written.
 """
 
+import contextlib
 import hashlib
 import json
 import os
@@ -118,7 +119,8 @@ def settle_dataset(result):
                                       {"units": "s", "long_name": "time of the snapshot"})
     ds["snapshot_position"] = xr.Variable(
         ("snapshot", "particle", "i"),
-        np.array([result.snapshots[t][1] for t in req]).reshape(len(req), -1, 3),
+        np.array([result.snapshots[t][1] for t in req]).reshape(
+            len(req), len(result.state["radius"]), 3),
         {"units": "m", "long_name": "particle centre at the snapshot"})
     ds["dt"] = xr.Variable((), result.dt, {"units": "s", "long_name": "time step"})
     return ds
@@ -209,6 +211,24 @@ def dataset_id(stage, parameters, parents):
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
+@contextlib.contextmanager
+def atomic_path(path):
+    """A temporary path in ``path``'s folder that replaces ``path`` when the block succeeds
+    and is removed when it fails: a reader sees the old file or the whole new one."""
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    os.makedirs(folder, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".tmp", dir=folder)
+    os.close(fd)
+    os.chmod(tmp, 0o644)   # mkstemp makes 0600; outputs are meant to be shared
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
 def write(ds, path, stage, parameters, parents=(), title=None):
     """Write ``ds`` to ``path`` atomically with the contract's global attributes.
 
@@ -232,17 +252,8 @@ def write(ds, path, stage, parameters, parents=(), title=None):
         "created": now,
         "history": f"{now} granular {__version__}: {stage}",
     })
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{os.path.basename(path)}.", suffix=".tmp", dir=folder)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="netcdf4")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
     return did
 
 

@@ -117,7 +117,7 @@ def log_to(path):
     to the log file ``path``: the first line of every rule script."""
     import logging
     import sys
-    sys.stderr = open(path, "a", buffering=1)
+    sys.stderr = open(path, "w", buffering=1)
     log = logging.getLogger("granular")
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s", "%H:%M:%S"))
@@ -153,3 +153,39 @@ def run_field(spheres_file, out, spacing):
     out_ds = field.field_dataset(*axes, lattice, *grid)
     return datasets.write(out_ds, out, "field", {"spacing": spacing},
                           (ds.attrs["dataset_id"],), title="stress field by cubic splines")
+
+
+def run_sweep_summary(compaction_files, out, friction, count, seed):
+    """Write a sweep's ``summary.nc`` from its cases' compaction files (same order as the
+    coordinates ``friction``, ``count``, ``seed``)."""
+    from . import sweeps
+    loaded = [datasets.open_dataset(f, "compact") for f in compaction_files]
+    ds = sweeps.summarise(loaded, friction, count, seed)
+    return datasets.write(ds, out, "sweep-summary",
+                          {"friction": list(friction), "count": list(count), "seed": list(seed)},
+                          [d.attrs["dataset_id"] for d in loaded], title="sweep summary")
+
+
+def run_paper_reference(values_yaml, out):
+    """Write ``paper_reference.nc``: the values the paper reports, from its YAML transcription."""
+    import yaml
+
+    from . import tables
+    with open(values_yaml, encoding="utf-8") as fh:
+        values = yaml.safe_load(fh)
+    return datasets.write(tables.reference_dataset(values), out, "paper-reference",
+                          {"file": os.path.basename(values_yaml), "values": values},
+                          title="values reported by Balevicius & Markauskas (2007)")
+
+
+def run_stress_table(scenes, reference_file, out_csv, out_md):
+    """Write the paper's comparison table (csv and Markdown); ``scenes`` maps a scene name to
+    ``(compaction file, reference case)``."""
+    from . import tables
+    ref = datasets.open_dataset(reference_file, "paper-reference")
+    table = tables.stress_table({name: (datasets.open_dataset(f, "compact"), case)
+                                 for name, (f, case) in scenes.items()}, ref)
+    with datasets.atomic_path(out_csv) as tmp:
+        table.to_csv(tmp, index=False, float_format="%.6g")
+    with datasets.atomic_path(out_md) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        fh.write(tables.markdown(table))

@@ -103,7 +103,7 @@ def vertical_balance(wall_force, weight):
     wf = np.asarray(wall_force, float)
     bottom = -wf[..., WALL_LABELS.index("z_min"), 2]
     top = wf[..., WALL_LABELS.index("z_max"), 2]
-    lateral = -wf[..., :4, 2].sum(axis=-1)
+    lateral = 0.0 - wf[..., :4, 2].sum(axis=-1)   # 0.0 - x: no "-0" for frictionless walls
     return np.abs(bottom - top + lateral - weight) / weight, lateral / weight
 
 

@@ -1,7 +1,9 @@
-# Config validation and target functions: rule files carry no other Python logic.
+# Config validation, the scenes of the run and every target/lookup function: the rule files
+# carry no other Python logic.
 from snakemake.utils import validate
 
-from granular.scene import Scene
+from granular import sweeps as _sweeps
+from granular.scene import Scene, SceneError
 from granular.stages import parameters
 
 validate(config, "../schemas/config.schema.yaml")
@@ -10,17 +12,54 @@ RESULTS = config["results"]
 ANALYSIS = config["analysis"]
 
 
-def scene(name):
-    """The validated scene `name`: config's `base` scene updated with the scene's overrides."""
-    if name not in config["scenes"]:
-        raise ValueError(f"config key 'scenes': no scene named {name!r}; "
-                         f"defined: {', '.join(config['scenes'])}")
-    base = Scene.from_mapping({**config.get("base", {}), "name": name})
-    return base.updated(config["scenes"][name] or {})
+def _scene(where, mapping, base=None):
+    """A validated scene; an error names the config key it came from."""
+    try:
+        return base.updated(mapping) if base is not None else Scene.from_mapping(mapping)
+    except SceneError as err:
+        raise SceneError(f"config key '{where}': {err}") from None
 
 
-# validate every scene before anything runs, so a bad value stops the workflow at once
-SCENES = {name: scene(name) for name in config["scenes"]}
+def _check_names(key, names, defined):
+    for name in names:
+        if name not in defined:
+            raise ValueError(f"config key '{key}': {name!r} is not defined; "
+                             f"defined: {', '.join(defined) or 'none'}")
+
+
+BASE = _scene("base", config.get("base", {}))
+_check_names("run", config["run"], config["scenes"])
+_check_names("run_sweeps", config["run_sweeps"], config["sweeps"])
+
+# scene key (its folder below RESULTS) -> validated Scene; every scene is validated before
+# anything runs, so a bad value stops the workflow at once
+SCENES = {}
+OUTPUTS = {}
+for _name, _entry in config["scenes"].items():
+    SCENES[_name] = _scene(f"scenes.{_name}.scene", {**_entry["scene"], "name": _name}, BASE)
+    OUTPUTS[_name] = _entry["outputs"]
+
+SWEEP_CASES = {}
+for _sweep in config["run_sweeps"]:
+    _spec = config["sweeps"][_sweep]
+    _scene(f"sweeps.{_sweep}.scene", _spec["scene"], BASE)
+    SWEEP_CASES[_sweep] = []
+    for _case, _mu, _n, _seed in _sweeps.cases(_spec):
+        _key = f"sweeps/{_sweep}/{_case}"
+        try:
+            SCENES[_key] = _sweeps.case_scene(BASE, _spec, _mu, _n, _seed, f"{_sweep}_{_case}")
+        except SceneError as err:
+            raise SceneError(f"config key 'sweeps.{_sweep}' (case {_case}): {err}") from None
+        SWEEP_CASES[_sweep].append((_key, _mu, _n, _seed))
+
+
+wildcard_constraints:
+    scene="|".join(sorted(re.escape(k) for k in SCENES)) or "NONE",
+    sweep="|".join(sorted(re.escape(k) for k in SWEEP_CASES)) or "NONE",
+
+
+def scene_name(wildcards):
+    return SCENES[wildcards.scene].name
 
 
 def stage_params(stage):
@@ -28,11 +67,64 @@ def stage_params(stage):
     return lambda wildcards: parameters(SCENES[wildcards.scene], stage)
 
 
-for name in config["run"]:
-    if name not in SCENES:
-        raise ValueError(f"config key 'run': {name!r} is not a scene; defined: {', '.join(SCENES)}")
+FIGURES = ["fig2_settling", "fig3-6_assembly", "fig4-7_reactions", "fig5-8_stresses",
+           "fig9_sigma33", "fig10_sigma1"]
+SWEEP_FIGURES = ["stress_vs_N", "walls_vs_mu", "solid_fraction_vs_mu"]
+
+
+def scene_targets(name):
+    """The files scene `name` wants, from its `outputs`."""
+    out = []
+    for what in OUTPUTS[name]:
+        if what == "figures":
+            out += [f"{RESULTS}/{name}/figures/{f}.png" for f in FIGURES]
+        elif what == "vtp":
+            out += [f"{RESULTS}/{name}/{s}.vtp" for s in ("settled", "final")]
+        else:
+            out.append(f"{RESULTS}/{name}/{what}.nc")
+    return out
+
+
+def sweep_cases_compaction(wildcards):
+    return [f"{RESULTS}/{key}/compaction.nc" for key, *_ in SWEEP_CASES[wildcards.sweep]]
+
+
+def sweep_case_coords(wildcards):
+    cases = SWEEP_CASES[wildcards.sweep]
+    return {"friction": [c[1] for c in cases], "count": [c[2] for c in cases],
+            "seed": [c[3] for c in cases]}
+
+
+def table_scenes():
+    """Scenes of this run that the paper's table compares (those with a `reference`)."""
+    return [n for n in config["run"] if config["scenes"][n]["reference"]]
+
+
+def dataset_targets():
+    """Every netCDF file of this run (for the catalog)."""
+    out = []
+    for name in config["run"]:
+        out += [t for t in scene_targets(name) if t.endswith(".nc")]
+        wants = set(OUTPUTS[name])
+        chain = ["initial", "settled", "compaction", "spheres", "field"]
+        if wants & {"figures"}:
+            out += [f"{RESULTS}/{name}/{c}.nc" for c in chain]
+        if wants & {"vtp"}:
+            out += [f"{RESULTS}/{name}/{c}.nc" for c in chain[:3]]
+    for sweep, cases in SWEEP_CASES.items():
+        out.append(f"{RESULTS}/sweeps/{sweep}/summary.nc")
+        out += [f"{RESULTS}/{key}/{c}.nc" for key, *_ in cases
+                for c in ("initial", "settled", "compaction")]
+    if table_scenes():
+        out.append(f"{RESULTS}/paper_reference.nc")
+    return sorted(set(out))
 
 
 def all_targets():
-    return [f"{RESULTS}/{name}/{f}.nc" for name in config["run"]
-            for f in ("compaction", "field")]
+    out = [t for name in config["run"] for t in scene_targets(name)]
+    for sweep in SWEEP_CASES:
+        out += [f"{RESULTS}/sweeps/{sweep}/{f}.png" for f in SWEEP_FIGURES]
+    if table_scenes():
+        out += [f"{RESULTS}/tables/stress_tensors.{e}" for e in ("csv", "md")]
+    out.append(f"{RESULTS}/catalog.csv")
+    return out

@@ -6,6 +6,7 @@ rule generate:
         f"{RESULTS}/{{scene}}/initial.nc",
     params:
         scene=stage_params("generate"),
+        name=scene_name,
     log:
         f"{RESULTS}/{{scene}}/logs/generate.log",
     benchmark:
@@ -21,6 +22,7 @@ rule settle:
         f"{RESULTS}/{{scene}}/settled.nc",
     params:
         scene=stage_params("settle"),
+        name=scene_name,
     log:
         f"{RESULTS}/{{scene}}/logs/settle.log",
     benchmark:
@@ -36,6 +38,7 @@ rule compact:
         f"{RESULTS}/{{scene}}/compaction.nc",
     params:
         scene=stage_params("compact"),
+        name=scene_name,
     log:
         f"{RESULTS}/{{scene}}/logs/compact.log",
     benchmark:

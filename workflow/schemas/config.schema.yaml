@@ -1,9 +1,16 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
 description: >
-  The workflow's config. Scenes themselves are validated by granular's scene schema
-  (granular/schemas/scene.schema.yaml) when the workflow starts.
+  The workflow's config. Scene mappings (`base`, each scene's `scene`, each sweep's `scene`)
+  are validated by granular's own scene schema (granular/schemas/scene.schema.yaml) when the
+  workflow starts, before any job runs.
 type: object
 additionalProperties: false
+definitions:
+  outputs:
+    type: array
+    items:
+      enum: [initial, settled, compaction, spheres, field, figures, vtp]
+    uniqueItems: true
 properties:
   results:
     type: string
@@ -12,20 +19,73 @@ properties:
   base:
     type: object
     default: {}
-    description: a scene mapping shared by all scenes
+    description: a scene mapping shared by all scenes and sweeps
   scenes:
     type: object
-    minProperties: 1
-    description: scene name -> overrides of the base scene
+    description: scene name -> its overrides of the base scene and its wanted outputs
     propertyNames:
       pattern: "^[A-Za-z0-9_.-]+$"
     additionalProperties:
-      type: [object, "null"]
+      type: object
+      additionalProperties: false
+      properties:
+        scene:
+          type: object
+          default: {}
+          description: overrides of the base scene
+        outputs:
+          $ref: "#/definitions/outputs"
+          default: [figures, vtp]
+          description: what the scene produces
+        reference:
+          type: [string, "null"]
+          default: null
+          description: the paper's case (workflow/data/paper_values.yaml) to compare with
+  sweeps:
+    type: object
+    default: {}
+    description: sweep name -> the grid of friction, count and seeds
+    propertyNames:
+      pattern: "^[A-Za-z0-9_.-]+$"
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [friction, count]
+      properties:
+        friction:
+          type: array
+          minItems: 1
+          items: {type: number, minimum: 0}
+          description: friction coefficients mu (>= 0)
+        count:
+          type: array
+          minItems: 1
+          items: {type: integer, minimum: 1, maximum: 50000000}
+          description: particle counts N
+        seeds:
+          type: array
+          minItems: 1
+          items: {type: integer, minimum: 0}
+          default: [1]
+          description: generator seeds (several give the spread)
+        keep_radii:
+          type: boolean
+          default: false
+          description: keep the base radii when N changes (else scale by (N_base/N)^(1/3))
+        scene:
+          type: object
+          default: {}
+          description: overrides of the base scene for every case
   run:
     type: array
-    minItems: 1
     items: {type: string}
+    default: []
     description: names of the scenes (keys of `scenes`) this run produces
+  run_sweeps:
+    type: array
+    items: {type: string}
+    default: []
+    description: names of the sweeps (keys of `sweeps`) this run produces
   analysis:
     type: object
     additionalProperties: false
@@ -60,4 +120,4 @@ properties:
             exclusiveMinimum: 0
             default: 0.02
             description: spacing of the interpolation grid (m)
-required: [scenes, run]
+required: [scenes]

@@ -1,0 +1,5 @@
+from granular import paraview, stages
+
+stages.log_to(snakemake.log[0])
+paraview.state_file_to_vtp(snakemake.input.settled, snakemake.output.settled)
+paraview.state_file_to_vtp(snakemake.input.final, snakemake.output.final)
