@@ -46,11 +46,15 @@ Figures
     pair has several seeds the mean is drawn with error bars spanning the min-max over the
     seeds (the legend says so); with one seed, plain markers and lines.
 
-Style: the non-interactive Agg backend; sized for one journal column (3.5 in wide; 2-D plots
-2.6-3.0 in high, 3-D views up to 4.5 in); fonts 7-8 pt; mathtext labels with units;
-perceptually uniform colour maps (viridis) and the colour-blind-safe Okabe-Ito line colours;
-PNG at 300 dpi with a constrained (tight) layout, so a figure's pixel size is exactly
-``FIGSIZE[name] * DPI``. Each figure is closed after saving, also when saving fails.
+Style: the non-interactive Agg backend; sized for one journal column (:data:`FIGSIZE`: 3.5 in
+wide, 2-D plots 2.6-3.0 in high, 3-D views up to 4.5 in; the two mid-sections, whose equal
+aspect fixes their shape, 2.6 x 3.0 in so that they carry no empty margin); fonts 7-8 pt;
+mathtext labels with units; perceptually uniform colour maps (viridis) and the
+colour-blind-safe Okabe-Ito line colours; PNG at 300 dpi with matplotlib's constrained
+layout ("compressed" for the fixed-aspect mid-sections), never ``bbox_inches="tight"``, so a
+figure's pixel size is exactly ``FIGSIZE[name] * DPI``. Each figure is closed after saving,
+also when saving fails. The PNG's ``Source`` metadata names the granular version and the
+``dataset_id`` of the datasets drawn.
 
 3-D views are orthographic projections drawn by the painter's algorithm: the spheres are
 sorted by depth and each is drawn, far to near, as a shaded disc of its exact projected
@@ -600,14 +604,29 @@ def midsection(field):
             "sigma33": s}
 
 
-def _section_axes(ax, x, z):
-    ax.set_xlim(x.min(), x.max())
-    ax.set_ylim(z.min(), z.max())
+def _section_axes(ax, x, z, pad=0.0):
+    ax.set_xlim(x.min() - pad, x.max() + pad)
+    ax.set_ylim(z.min() - pad, z.max() + pad)
     ax.set_aspect("equal")
     ax.set_xlabel("$x$ (m)")
     ax.set_ylabel("$z$ (m)")
     ax.xaxis.set_major_locator(ticker.MultipleLocator(0.2))
     ax.yaxis.set_major_locator(ticker.MultipleLocator(0.2))
+
+
+def _levels(values, n):
+    """About ``n`` round contour levels that cover ``values`` (a value beyond the outermost
+    levels would be left unfilled)."""
+    lo, hi = float(np.nanmin(values)), float(np.nanmax(values))
+    if hi <= lo:
+        hi = lo + max(1.0, abs(lo) * 1e-3)
+    lv = ticker.MaxNLocator(nbins=n).tick_values(lo, hi)
+    step = lv[1] - lv[0]
+    if lv[0] > lo:
+        lv = np.r_[lv[0] - step, lv]
+    if lv[-1] < hi:
+        lv = np.r_[lv, lv[-1] + step]
+    return lv
 
 
 def sigma33_midsection(field, out, title=None, levels=14, cmap=CMAP):
@@ -618,7 +637,7 @@ def sigma33_midsection(field, out, title=None, levels=14, cmap=CMAP):
         title = f"$\\sigma_{{33}}$ on $y$ = {d['y']:.3g} m"
     with _figure("sigma33_midsection", layout="compressed") as fig:
         ax = fig.add_subplot()
-        lv = ticker.MaxNLocator(nbins=levels).tick_values(d["sigma33"].min(), d["sigma33"].max())
+        lv = _levels(d["sigma33"], levels)
         cs = ax.contourf(d["x"], d["z"], d["sigma33"], levels=lv, cmap=cmap)
         ax.contour(d["x"], d["z"], d["sigma33"], levels=lv, colors="k", linewidths=0.25,
                    linestyles="solid", alpha=0.45)
@@ -688,12 +707,16 @@ def principal_trajectories(field, out, title=None, style="segments", cmap=CMAP):
             mappable = lc
         else:
             gx, gz = d["grid_x"], d["grid_z"]
-            xs = np.linspace(gx.min(), gx.max(), len(gx))
-            zs = np.linspace(gz.min(), gz.max(), len(gz))
-            sp = ax.streamplot(xs, zs, d["grid_u"], d["grid_w"], color=d["grid_magnitude"],
+            for name, c in (("x", gx), ("z", gz)):
+                if len(c) > 2 and not np.allclose(np.diff(c), c[1] - c[0], rtol=1e-6):
+                    raise ValueError(f"principal_trajectories: style='streamlines' needs an "
+                                     f"evenly spaced {name} grid")
+            sp = ax.streamplot(gx, gz, d["grid_u"], d["grid_w"], color=d["grid_magnitude"],
                                cmap=cmap, density=(0.7, 1.1), linewidth=0.7, arrowstyle="-")
             mappable = sp.lines
-        _section_axes(ax, d["grid_x"], d["grid_z"])
+        # segments centred on the walls stay whole: the frame is the box plus half a segment
+        _section_axes(ax, d["grid_x"], d["grid_z"], 0.45 * d["spacing"] if style == "segments"
+                      else 0.0)
         ax.add_patch(Rectangle(
             (d["grid_x"].min(), d["grid_z"].min()), np.ptp(d["grid_x"]), np.ptp(d["grid_z"]),
             fill=False, lw=0.6, color="0.15"))

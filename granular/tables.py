@@ -55,6 +55,22 @@ def stress_table(compactions, reference, at=1.0):
         row["equilibrium_error"] = float(snap["equilibrium_error"])
         row["equilibrium_error_min"] = float(ds["equilibrium_error"][1:].min())
         row["equilibrium_error_max"] = float(ds["equilibrium_error"][1:].max())
+        # the whole-box identity at the final state (REFERENCE.md): Eq. 1's sigma_33 is
+        # -(T + W z_bar/H)/A, Eq. 2's -(T + R_bottom)/(2A); for frictionless walls their
+        # difference is set by the centre of mass's offset from mid-height, W (1/2 - z_bar/H)/A
+        end = ds.isel(time=-1)
+        w = float(ds["weight"])
+        floor = float(ds["wall_position"].sel(wall="z_min"))
+        height = float(end["top_wall_z"]) - floor
+        m = ds["mass"].values
+        zbar = float((m * ds["position"].values[:, 2]).sum() / m.sum()) - floor
+        area = float(ds["box_volume"].isel(time=-1)) / height
+        top = float(end["wall_force"].sel(wall="z_max", i="z"))
+        row["final_time_s"] = float(end["time"])
+        row["identity_eq1_zz_Pa"] = -(top + w * zbar / height) / area
+        row["com_offset_Pa"] = w * (0.5 - zbar / height) / area
+        row["eq1_minus_eq2_zz_final_Pa"] = float(end["stress_eq1"].sel(i="z", j="z")
+                                                 - end["stress_eq2"].sel(i="z"))
         row["vertical_strain"] = float(snap["vertical_strain"])
         row["lateral_weight_fraction"] = float(snap["lateral_weight_fraction"])
         if ref is not None:
@@ -77,9 +93,10 @@ def _tensor(t):
 def markdown(table):
     """A readable Markdown rendering of :func:`stress_table`."""
     lines = ["| scene | Eq. 1 at t = 1 s (Pa) | paper, Eq. 1 (Pa) | Eq. 2 normal (Pa) | "
-             "Eq. 1 vs Eq. 2 (σ11, σ22, σ33) | max over time (paper) | equilibrium error "
+             "Eq. 1 vs Eq. 2 (σ11, σ22, σ33) | max over time (paper) | σ33: Eq. 1 − Eq. 2, "
+             "and its centre-of-mass prediction W(½ − z̄/H)/A (Pa) | equilibrium error "
              "t = 1 s [range] (paper) | strain ‰ (paper) | lateral weight (paper) |",
-             "|" + "---|" * 9]
+             "|" + "---|" * 10]
     for _, r in table.iterrows():
         t = np.array([[r[f"eq1_{a}{b}_Pa"] for b in AXES] for a in AXES])
         has = "paper_eq1_xx_Pa" in r and not np.isnan(r.get("paper_eq1_xx_Pa", np.nan))
@@ -93,6 +110,7 @@ def markdown(table):
             + " ".join(f"{r[f'eq2_{a}{a}_Pa']:.1f}" for a in AXES) + " | "
             + ", ".join(pct(r[f"eq1_vs_eq2_{a}{a}"]) for a in AXES) + " | "
             + f"{pct(r['eq1_vs_eq2_max_over_time'])} ({pv('eq1_eq2_difference_max', pct)}) | "
+            + f"{r['eq1_minus_eq2_zz_final_Pa']:.1f}, {r['com_offset_Pa']:.1f} | "
             + f"{pct(r['equilibrium_error'])} [{pct(r['equilibrium_error_min'])}–"
             + f"{pct(r['equilibrium_error_max'])}] ({pv('equilibrium_error_min', pct)}–"
             + f"{pv('equilibrium_error_max', pct)}) | "
