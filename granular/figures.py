@@ -789,13 +789,12 @@ def _x_ticks(ax, values, log=False):
         ax.xaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:g}"))
         if log:
             ax.xaxis.set_minor_locator(ticker.NullLocator())
-    if len(u) > 1:
-        span = (np.log(u.max() / u.min()) if log else u.max() - u.min())
-        if log:
-            f = np.exp(0.06 * span)
-            ax.set_xlim(u.min() / f, u.max() * f)
-        else:
-            ax.set_xlim(u.min() - 0.06 * span, u.max() + 0.06 * span)
+    if log:
+        f = np.exp(0.06 * np.log(u.max() / u.min())) if len(u) > 1 else 2.0
+        ax.set_xlim(u.min() / f, u.max() * f)
+    else:
+        span = u.max() - u.min() if len(u) > 1 else max(abs(u[0]), 0.5)
+        ax.set_xlim(u.min() - 0.06 * span, u.max() + 0.06 * span)
 
 
 def sweep_figures(summary, out_dir):
@@ -836,7 +835,7 @@ def sweep_figures(summary, out_dir):
                ("shear stress (Pa)", r"$(\sigma_{\max}-\sigma_{\min})/|\bar\sigma|$"),
                "count", "friction", mu_label, True)
     two_panels("walls_vs_mu", ("stress_ratio", "lateral_weight_fraction"),
-               (r"$\bar\sigma_{\mathrm{lateral}}/\sigma_{33}$", "weight fraction on walls"),
+               (r"$\bar\sigma_{\mathrm{lateral}}/\sigma_{33}$", r"$R_{\mathrm{lateral},z}/W$"),
                "friction", "count", n_label, False)
     two_panels("solid_fraction_vs_mu", ("solid_fraction",), ("solid fraction",),
                "friction", "count", n_label, False)
