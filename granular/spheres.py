@@ -27,12 +27,17 @@ from . import geometry, stress
 
 
 def lattice_axes(lower, upper, spacing):
-    """Centre coordinates along each axis (list of 3 arrays, m): cell centres of a grid of
-    about ``spacing`` (m) from wall to wall."""
+    """Centre coordinates along each axis (list of 3 arrays, m): an even grid of about
+    ``spacing`` (m) from wall to wall, both walls included.
+
+    Centres on the walls measure the stress at the walls themselves (their spheres clipped
+    exactly by the walls), so the spline field needs no extrapolation beyond the lattice:
+    extrapolating cubics from centres half a spacing inside overshoots at the walls and
+    corners by several times the data range."""
     axes = []
     for lo, hi in zip(lower, upper):
         n = max(1, int(round((hi - lo) / spacing)))
-        axes.append(lo + (np.arange(n) + 0.5) * (hi - lo) / n)
+        axes.append(np.linspace(lo, hi, n + 1))
     return axes
 
 

@@ -76,8 +76,18 @@ def test_uniform_packing_sphere_stress_equals_whole_volume_stress():
 
 
 def test_lattice_covers_the_box_from_wall_to_wall():
-    """Lattice centres sit at the cell centres of an even grid spanning the box."""
+    """Lattice centres form an even grid that includes both walls of each axis, so the field
+    is interpolated, not extrapolated, up to the walls."""
     axes = spheres.lattice_axes([0, 0, 0], [0.7, 0.6, 1.1], 0.1)
-    assert [len(a) for a in axes] == [7, 6, 11]
-    np.testing.assert_allclose(axes[0], np.arange(7) * 0.1 + 0.05)
-    np.testing.assert_allclose(axes[2][[0, -1]], [0.05, 1.05])
+    assert [len(a) for a in axes] == [8, 7, 12]
+    np.testing.assert_allclose(axes[0], np.arange(8) * 0.1, atol=1e-15)
+    np.testing.assert_allclose(axes[2][[0, -1]], [0.0, 1.1])
+
+
+def test_sphere_on_a_corner_is_clipped_to_an_eighth():
+    """A representative sphere centred on a box corner keeps exactly an eighth of its volume,
+    and an empty one has zero stress and porosity one."""
+    st = _state([[0.5, 0.5, 0.5]], 0.03)
+    m = spheres.measure(st, [[0.0, 0.0, 0.0]], 0.1, [0, 0, 0], [1, 1, 1])
+    assert m["volume"][0] == pytest.approx(4 / 3 * math.pi * 0.1 ** 3 / 8, rel=1e-12)
+    assert m["porosity"][0] == 1.0 and not m["stress"].any()
