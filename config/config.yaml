@@ -49,6 +49,6 @@ analysis:
   spheres:
     state: settled      # the paper's Figs. 9-10: the end of the first stage
     spacing: 0.1        # m
-    radius: 0.1         # m
+    radius: 0.15        # m: about 60 particles a sphere (0.1 m: 18, too noisy for sigma_1 directions)
   field:
     spacing: 0.02       # m

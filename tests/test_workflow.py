@@ -122,6 +122,17 @@ def test_two_smoke_runs_give_identical_data(smoke_runs):
         (b / "tables/stress_tensors.csv").read_text()
 
 
+def test_report_collects_the_figures(smoke_runs, tmp_path):
+    """`snakemake --report` builds a self-contained HTML report of the finished smoke run."""
+    wd = smoke_runs[0]
+    out = tmp_path / "report.html"
+    snakemake(wd, "--report", str(out), "--configfile", "config/smoke.yaml")
+    text = out.read_text(errors="replace")
+    assert out.stat().st_size > 100_000
+    for name in ("fig5-8_stresses.png", "fig9_sigma33.png", "stress_tensors.csv"):
+        assert name in text
+
+
 def test_changing_one_compaction_parameter_reruns_only_compaction_and_after(smoke_runs,
                                                                               tmp_path):
     """Changing compact.duration of one scene marks its compaction and what depends on it as

@@ -108,7 +108,7 @@ properties:
           radius:
             type: number
             exclusiveMinimum: 0
-            default: 0.1
+            default: 0.15
             description: radius of each representative sphere (m)
       field:
         type: object
