@@ -25,9 +25,8 @@ import io
 import json
 import logging
 import os
-import uuid
 
-from .datasets import DatasetError
+from .datasets import DatasetError, atomic_path
 
 log = logging.getLogger("granular.catalog")
 
@@ -132,17 +131,8 @@ def write(results_dir, out_csv=None, errors=None):
     ``results_dir/catalog.csv``) atomically, rows sorted by path. Returns the rows."""
     rows = build(results_dir, errors)
     out_csv = os.fspath(out_csv or os.path.join(results_dir, CATALOG_NAME))
-    folder = os.path.dirname(os.path.abspath(out_csv))
-    os.makedirs(folder, exist_ok=True)
-    tmp = os.path.join(folder, f".{os.path.basename(out_csv)}.{uuid.uuid4().hex[:12]}.tmp")
-    try:
-        with open(tmp, "w", newline="") as f:
-            f.write(to_csv(rows))
-        os.replace(tmp, out_csv)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    with atomic_path(out_csv) as tmp, open(tmp, "w", newline="") as f:
+        f.write(to_csv(rows))
     return rows
 
 

@@ -44,7 +44,6 @@ Gaussian Radius 1 (its scale is a radius, not a diameter, hence 1 here and not 2
 """
 
 import os
-import uuid
 
 import numpy as np
 from vtkmodules.util.numpy_support import numpy_to_vtk
@@ -53,6 +52,7 @@ from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
 from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
 
 from . import stress
+from .datasets import atomic_path
 from .scene import WALL_LABELS
 
 #: point-data array -> (units, description); the arrays :func:`write_vtp` writes
@@ -75,25 +75,17 @@ def _write_atomic(polydata, path):
     """Write ``polydata`` to ``path`` (binary, appended, zlib) through a temporary file in the
     same folder that is renamed over ``path``; nothing is left behind on failure."""
     path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    tmp = os.path.join(folder, f".{os.path.basename(path)}.{uuid.uuid4().hex[:12]}.tmp")
     writer = vtkXMLPolyDataWriter()
-    writer.SetFileName(tmp)
     writer.SetInputData(polydata)
     writer.SetDataModeToAppended()
     writer.EncodeAppendedDataOff()          # raw binary, not base64
     writer.SetCompressorTypeToZLib()
     writer.SetHeaderTypeToUInt64()          # no 4 GiB limit on a block
-    try:
+    with atomic_path(path) as tmp:
+        writer.SetFileName(tmp)
         if writer.Write() != 1 or writer.GetErrorCode() != 0:
             raise OSError(f"{path}: VTK could not write the file (error code "
                           f"{writer.GetErrorCode()})")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
     return path
 
 

@@ -14,18 +14,10 @@ import xarray as xr
 
 from granular import catalog, cli, stages
 from granular.scene import Scene
+import scenes
 
 # 12 frictional spheres in 3 layers of 2 x 2 cells: the whole chain runs in about a second.
-TINY = {
-    "name": "sceneA",
-    "particles": {"count": 12, "radius_min": 0.030, "radius_max": 0.035, "total_mass": None},
-    "box": {"lower": [0.0, 0.0, 0.0], "upper": [0.2, 0.2, None],
-            "walls": ["x_min", "x_max", "y_min", "y_max", "z_min"]},
-    "settle": {"kinetic_energy_threshold": 1.0e-5, "window": 0.2, "max_time": 5.0,
-               "snapshot_times": [0.2]},
-    "compact": {"duration": 0.05, "sample_interval": 0.01},
-    "contact": {"friction": 0.3},
-}
+TINY = scenes.tiny("sceneA")
 FILES = ("initial.nc", "settled.nc", "compaction.nc")
 
 

@@ -11,19 +11,12 @@ import pytest
 import yaml
 
 from granular import cli, datasets
+import scenes
 
 # 12 particles, 3 layers of 2 x 2 cells: settles (frictionless) in about 2 s of simulated time.
 # (The 0.3 x 0.2 m footprint of config/smoke.yaml puts all 12 on the floor, where frictionless
 # spheres keep sliding, so it does not reach 1e-5 J within 5 s.)
-TINY = {
-    "name": "tiny",
-    "particles": {"count": 12, "radius_min": 0.030, "radius_max": 0.035, "total_mass": None},
-    "box": {"lower": [0.0, 0.0, 0.0], "upper": [0.2, 0.2, None],
-            "walls": ["x_min", "x_max", "y_min", "y_max", "z_min"]},
-    "settle": {"kinetic_energy_threshold": 1.0e-5, "window": 0.2, "max_time": 5.0,
-               "snapshot_times": [0.2]},
-    "compact": {"duration": 0.05, "sample_interval": 0.01},
-}
+TINY = scenes.tiny(friction=0.0)
 
 GRANULAR = Path(sys.executable).parent / "granular"
 

@@ -13,17 +13,10 @@ import xarray as xr
 import granular
 from granular import datasets, generate, simulate, stages
 from granular.scene import WALL_LABELS, Scene
+import scenes
 
 # A tiny frictional scene that settles in about 2 s of simulated time (well under a second).
-TINY = {
-    "name": "tiny",
-    "particles": {"count": 12, "total_mass": None},
-    "box": {"upper": [0.2, 0.2, None]},
-    "contact": {"friction": 0.3},
-    "settle": {"kinetic_energy_threshold": 1e-5, "window": 0.2, "max_time": 5.0,
-               "snapshot_times": [0.5]},
-    "compact": {"duration": 0.05, "sample_interval": 0.01},
-}
+TINY = scenes.tiny(snapshot_times=(0.5,))
 
 STATE_VARS = {
     "position": ("particle", "i"), "velocity": ("particle", "i"),

@@ -12,19 +12,11 @@ from nbclient import NotebookClient
 
 from granular import stages
 from granular.scene import Scene
+import scenes
 
 NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "explore.ipynb"
 SCENE = "tinyscene"
-TINY = {
-    "name": SCENE,
-    "particles": {"count": 12, "radius_min": 0.030, "radius_max": 0.035, "total_mass": None},
-    "box": {"lower": [0.0, 0.0, 0.0], "upper": [0.2, 0.2, None],
-            "walls": ["x_min", "x_max", "y_min", "y_max", "z_min"]},
-    "settle": {"kinetic_energy_threshold": 1.0e-5, "window": 0.2, "max_time": 5.0,
-               "snapshot_times": [0.2]},
-    "compact": {"duration": 0.05, "sample_interval": 0.01},
-    "contact": {"friction": 0.3},
-}
+TINY = scenes.tiny(SCENE)
 
 
 def tagged(nb, tag):

@@ -12,20 +12,12 @@ from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
 
 from granular import datasets, paraview, stages, stress
 from granular.scene import WALL_LABELS, Scene
+import scenes
 
 # A tiny frictional scene (12 spheres in 3 layers of 2 x 2 cells; the smoke scene of
 # config/smoke.yaml on a smaller footprint, so that the spheres rest on each other): settles
 # in about 2 s of simulated time, well under a second of wall time.
-TINY = {
-    "name": "tiny",
-    "particles": {"count": 12, "radius_min": 0.030, "radius_max": 0.035, "total_mass": None},
-    "box": {"lower": [0.0, 0.0, 0.0], "upper": [0.2, 0.2, None],
-            "walls": ["x_min", "x_max", "y_min", "y_max", "z_min"]},
-    "settle": {"kinetic_energy_threshold": 1.0e-5, "window": 0.2, "max_time": 5.0,
-               "snapshot_times": [0.2]},
-    "compact": {"duration": 0.05, "sample_interval": 0.01},
-    "contact": {"friction": 0.3},
-}
+TINY = scenes.tiny()
 
 
 @pytest.fixture(scope="module")
