@@ -176,6 +176,14 @@ class Guard:
 
 
 @dataclass(frozen=True)
+class Checkpoint:
+    """Checkpoints of long stages: the full state every interval (s of simulated time), or
+    none when interval is None."""
+
+    interval: float | None
+
+
+@dataclass(frozen=True)
 class Scene:
     """A complete, validated scene. gravity is (gx, gy, gz) in m/s^2."""
 
@@ -189,6 +197,7 @@ class Scene:
     settle: Settle
     compact: Compact
     guard: Guard
+    checkpoint: Checkpoint
 
     @property
     def frictional(self) -> bool:
@@ -408,6 +417,7 @@ def _build(d: dict) -> Scene:
         ),
         compact=Compact(k["wall"], float(k["velocity"]), float(k["duration"]), float(k["sample_interval"])),
         guard=Guard(float(d["guard"]["max_overlap_fraction"])),
+        checkpoint=Checkpoint(_opt(d["checkpoint"]["interval"])),
     )
 
 

@@ -259,15 +259,17 @@ class Engine:
     def time(self):
         return self.step * self.dt
 
-    def run(self, duration, sample_interval, on_sample=None, progress=None):
-        """Advance by ``duration`` (s), calling ``on_sample(engine)`` every
-        ``sample_interval`` (s) of stage time; a True return stops the run there.
+    def run(self, duration, sample_interval, on_sample=None, progress=None, end_step=None):
+        """Advance by ``duration`` (s) (or up to step ``end_step`` of the stage), calling
+        ``on_sample(engine)`` every ``sample_interval`` (s) of stage time; a True return
+        stops the run there.
 
         Sample instants are whole numbers of steps from the stage start, so sampling does
-        not change the trajectory. Raises :class:`InstabilityError` if the guard trips.
+        not change the trajectory, and a run resumed at a sample continues exactly.
+        Raises :class:`InstabilityError` if the guard trips.
         """
         every = max(1, int(round(sample_interval / self.dt)))
-        end = self.step + int(round(duration / self.dt))
+        end = self.step + int(round(duration / self.dt)) if end_step is None else end_step
         c = self.scene.contact
         while self.step < end:
             target = min(end, (self.step // every + 1) * every)
@@ -368,7 +370,7 @@ class SettleResult:
     dt: float
 
 
-def settle(scene, particles=None, progress_every=5.0):
+def settle(scene, particles=None, progress_every=5.0, checkpoint=None):
     """Stage 1: settle under gravity until the kinetic energy stays below
     ``settle.kinetic_energy_threshold`` for a trailing ``settle.window`` (s), and not before
     the last requested snapshot time.
@@ -376,29 +378,47 @@ def settle(scene, particles=None, progress_every=5.0):
     Judging over a window matters: a lightly damped frictionless packing keeps a slowly
     decaying bounce whose kinetic energy passes through near-zero twice a period.
     Raises :class:`SettleError` (with the last state) when ``settle.max_time`` passes first.
+    With a :class:`granular.checkpoint.Checkpoint` the run saves itself periodically and
+    resumes from a matching checkpoint.
     """
+    from .checkpoint import restore_engine
     s = scene.settle
-    particles = generate.particles(scene) if particles is None else particles
-    eng = Engine(scene, particles)
-    times, kes = [0.0], [eng.ke]
-    snaps = {}
     pending = sorted(s.snapshot_times)
+    resumed = checkpoint.load() if checkpoint is not None else None
+    if resumed is not None:
+        eng = restore_engine(scene, resumed[0])
+        saved = resumed[1]
+        times, kes = list(saved["time"]), list(saved["ke"])
+        snaps = {float(t): (float(at), p) for t, at, p in
+                 zip(saved["snap_req"], saved["snap_time"], saved["snap_pos"])}
+    else:
+        particles = generate.particles(scene) if particles is None else particles
+        eng = Engine(scene, particles)
+        times, kes = [0.0], [eng.ke]
+        snaps = {t: (0.0, eng.pos.copy()) for t in pending if t <= 0.0}
     win = max(1, int(round(s.window / s.sample_interval)))
     prog = Progress("settle", eng.n, s.max_time, progress_every)
-    for t in [t for t in pending if t <= 0.0]:
-        snaps[t] = (0.0, eng.pos.copy())
+
+    def settled():
+        return len(kes) > win and max(kes[-win - 1:]) < s.kinetic_energy_threshold
 
     def on_sample(e):
         times.append(e.time)
         kes.append(e.ke)
         for t in [t for t in pending if t not in snaps and e.time >= t - 0.5 * e.dt]:
             snaps[t] = (e.time, e.pos.copy())
-        return (e.time >= max(s.window, *pending, 0.0) - 0.5 * e.dt and len(kes) > win
-                and max(kes[-win - 1:]) < s.kinetic_energy_threshold)
+        done = e.time >= max(s.window, *pending, 0.0) - 0.5 * e.dt and settled()
+        if not done and checkpoint is not None and checkpoint.due(e):
+            req = sorted(snaps)
+            checkpoint.save(e, {"time": times, "ke": kes, "snap_req": np.array(req, float),
+                                "snap_time": np.array([snaps[t][0] for t in req], float),
+                                "snap_pos": np.array([snaps[t][1] for t in req],
+                                                     float).reshape(len(req), e.n, 3)})
+        return done
 
-    eng.run(s.max_time, s.sample_interval, on_sample, prog)
+    eng.run(0.0, s.sample_interval, on_sample, prog, end_step=int(round(s.max_time / eng.dt)))
     prog.update(eng.time, eng.step, eng.ke, force=True)
-    if not (len(kes) > win and max(kes[-win - 1:]) < s.kinetic_energy_threshold):
+    if not settled():
         raise SettleError(
             f"settling did not finish: after settle.max_time = {s.max_time:g} s the kinetic "
             f"energy over the last settle.window = {s.window:g} s peaks at "
@@ -422,14 +442,21 @@ class CompactResult:
     dt: float
 
 
-def compact(scene, state, progress_every=5.0):
+def compact(scene, state, progress_every=5.0, checkpoint=None):
     """Stage 2: the wall ``compact.wall`` placed touching the outermost particle moves at
     ``compact.velocity`` for ``compact.duration``; wall reactions and Eq. 1 sampled every
-    ``compact.sample_interval``."""
+    ``compact.sample_interval``. Checkpoints as in :func:`settle`."""
+    from .checkpoint import restore_engine
     c = scene.compact
-    eng = Engine(scene, state, walls_of_state(state))
-    eng.place_wall(c.wall, c.velocity)
-    rows = {k: [] for k in ("time", "wall_force", "wall_position", "lower", "upper", "eq1", "ke")}
+    keys = ("time", "wall_force", "wall_position", "lower", "upper", "eq1", "ke")
+    resumed = checkpoint.load() if checkpoint is not None else None
+    if resumed is not None:
+        eng = restore_engine(scene, resumed[0])
+        rows = {k: list(resumed[1][k]) for k in keys}
+    else:
+        eng = Engine(scene, state, walls_of_state(state))
+        eng.place_wall(c.wall, c.velocity)
+        rows = {k: [] for k in keys}
     prog = Progress("compact", eng.n, c.duration, progress_every)
 
     def on_sample(e):
@@ -441,9 +468,12 @@ def compact(scene, state, progress_every=5.0):
                      ("lower", lower), ("upper", upper),
                      ("eq1", stress.eq1(full, float(np.prod(upper - lower)))), ("ke", e.ke)):
             rows[k].append(v)
+        if checkpoint is not None and checkpoint.due(e):
+            checkpoint.save(e, rows)
 
-    on_sample(eng)
-    eng.run(c.duration, c.sample_interval, on_sample, prog)
+    if resumed is None:
+        on_sample(eng)
+    eng.run(0.0, c.sample_interval, on_sample, prog, end_step=int(round(c.duration / eng.dt)))
     prog.update(eng.time, eng.step, eng.ke, force=True)
     a = {k: np.array(v) for k, v in rows.items()}
     return CompactResult(eng.full_state(), a["time"], a["wall_force"], a["wall_position"],

@@ -66,27 +66,54 @@ def _run(scene, stage, out, parents, fn):
         raise
 
 
+def checkpoint_for(scene, stage, out, parents):
+    """The checkpoint of a stage writing ``out``: ``<out>.checkpoint.npz``, keyed by the
+    stage's dataset id (its parameters and parents), every ``checkpoint.interval``."""
+    from .checkpoint import Checkpoint
+    return Checkpoint(os.fspath(out) + ".checkpoint.npz",
+                      datasets.dataset_id(stage, parameters(scene, stage), parents),
+                      scene.checkpoint.interval)
+
+
+def _checkpointed(scene, stage, out, parents, fn, write):
+    """Run ``fn(checkpoint)`` and ``write(result)``; the checkpoint is removed once the
+    output is written or the run has failed for good, and kept when the process is killed
+    or interrupted (Ctrl-C), for the rerun to resume from."""
+    ckpt = checkpoint_for(scene, stage, out, parents)
+    try:
+        result = _run(scene, stage, out, parents, lambda: fn(ckpt))
+    except simulate.SimulationError:
+        ckpt.remove()
+        raise
+    did = write(result)
+    ckpt.remove()
+    return did
+
+
 def run_settle(scene, out, initial=None, progress_every=5.0):
-    """Write ``settled.nc`` from ``initial`` (a state file) or from freshly generated particles."""
+    """Write ``settled.nc`` from ``initial`` (a state file) or from freshly generated
+    particles, resuming from ``<out>.checkpoint.npz`` when a killed run left one."""
     parents, particles = (), None
     if initial is not None:
         particles, pid = _load_state(initial, ("generate",))
         parents = (pid,)
-    result = _run(scene, "settle", out, parents,
-                  lambda: simulate.settle(scene, particles, progress_every))
-    return datasets.write(datasets.settle_dataset(result), out, "settle",
-                          parameters(scene, "settle"), parents,
-                          title=f"{scene.name}: settled state")
+    return _checkpointed(
+        scene, "settle", out, parents,
+        lambda ck: simulate.settle(scene, particles, progress_every, ck),
+        lambda result: datasets.write(datasets.settle_dataset(result), out, "settle",
+                                      parameters(scene, "settle"), parents,
+                                      title=f"{scene.name}: settled state"))
 
 
 def run_compact(scene, settled, out, progress_every=5.0):
     """Write ``compaction.nc`` from a settled state file."""
     state, pid = _load_state(settled, ("settle",))
-    result = _run(scene, "compact", out, (pid,),
-                  lambda: simulate.compact(scene, state, progress_every=progress_every))
-    return datasets.write(datasets.compaction_dataset(result), out, "compact",
-                          parameters(scene, "compact"), (pid,),
-                          title=f"{scene.name}: compaction by the moving wall")
+    return _checkpointed(
+        scene, "compact", out, (pid,),
+        lambda ck: simulate.compact(scene, state, progress_every, ck),
+        lambda result: datasets.write(datasets.compaction_dataset(result), out, "compact",
+                                      parameters(scene, "compact"), (pid,),
+                                      title=f"{scene.name}: compaction by the moving wall"))
 
 
 def run_trajectory(scene, out, duration, interval, initial=None, progress_every=5.0):

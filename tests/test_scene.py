@@ -30,6 +30,7 @@ PAPER = {
                "snapshot_times": [1.0]},
     "compact": {"wall": "z_max", "velocity": -0.01, "duration": 1.0, "sample_interval": 0.01},
     "guard": {"max_overlap_fraction": 1.5},
+    "checkpoint": {"interval": 1.0},
 }
 
 R = 0.05
@@ -275,7 +276,7 @@ def test_schema_is_strict_and_works_with_a_plain_validator():
                 walk(v)
 
     walk(schema)
-    assert len(objects) == 10 and all(o.get("additionalProperties") is False for o in objects)
+    assert len(objects) == 11 and all(o.get("additionalProperties") is False for o in objects)
     assert all("description" in sub for o in objects for sub in o["properties"].values())
     plain = jsonschema.Draft202012Validator(schema)  # what the Snakemake workflow uses
     assert plain.is_valid(PAPER) and plain.is_valid(Scene.from_mapping(TWO_SPHERES).to_mapping())
@@ -301,7 +302,7 @@ def _leaves(node, path=()):
 
 LEAVES = list(_leaves(DEFAULT))
 NULLABLE = {("particles", "total_mass"), ("particles", "explicit"), ("box", "upper", 2),
-            ("integrator", "max_impact_velocity"), ("integrator", "skin")}
+            ("integrator", "max_impact_velocity"), ("integrator", "skin"), ("checkpoint", "interval")}
 VALID_TEXT = {("name",): lambda t: re.fullmatch(r"[A-Za-z0-9_.-]+", t) is not None,
               ("integrator", "scheme"): lambda t: t in ("gear5", "verlet"),
               ("integrator", "dt"): lambda t: t == "auto",
@@ -342,6 +343,7 @@ OUT_OF_RANGE = {
     ("integrator", "dt"): _NONPOS,
     ("integrator", "dt_fraction"): _NONPOS | _gt(1.0),
     ("integrator", "max_impact_velocity"): _NONPOS,
+    ("checkpoint", "interval"): _NONPOS,
     ("integrator", "skin"): _NONPOS,
     ("settle", "kinetic_energy_threshold"): _NONPOS,
     ("settle", "window"): _lt(0.01),
@@ -380,7 +382,7 @@ def _bad_value(path):
 
 
 def test_leaf_list_covers_every_section():
-    assert len(LEAVES) == 46 and {p[0] for p in LEAVES} == set(PAPER)
+    assert len(LEAVES) == 47 and {p[0] for p in LEAVES} == set(PAPER)
 
 
 @settings(max_examples=200, deadline=None)

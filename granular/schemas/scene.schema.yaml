@@ -6,7 +6,7 @@
 # Defaults are the frictionless scene of Balevicius & Markauskas (2007).
 $schema: https://json-schema.org/draft/2020-12/schema
 title: granular DEM scene
-description: a scene must be a mapping with the sections name, particles, material, contact, box, gravity, integrator, settle, compact, guard
+description: a scene must be a mapping with the sections name, particles, material, contact, box, gravity, integrator, settle, compact, guard, checkpoint
 type: object
 additionalProperties: false
 
@@ -288,3 +288,15 @@ properties:
         exclusiveMinimum: 0
         exclusiveMaximum: 2
         default: 1.5
+
+  checkpoint:
+    description: the checkpoint section must be a mapping
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      interval:
+        description: the checkpoint interval (s of simulated time) must be a number > 0, or null for none
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: 1.0
