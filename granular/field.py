@@ -143,7 +143,7 @@ def field_dataset(lattice_x, lattice_y, lattice_z, stress_lattice, grid_x, grid_
     coords["i"] = ("i", AXES, {"long_name": "tensor (row) or vector component index"})
     coords["j"] = ("j", AXES, {"long_name": "tensor column index"})
     coords["principal"] = ("principal", np.array([1, 2, 3]),
-                           {"long_name": "principal stress number, 1 = most compressive"})
+                           {"units": "1", "long_name": "principal stress number, 1 = most compressive"})
     data_vars = {
         "stress": (("x", "y", "z", "i", "j"), stress, {
             "units": "Pa",

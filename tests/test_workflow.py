@@ -44,7 +44,8 @@ def job_counts(cwd, *args):
         m = re.match(r"^(\S+)\s+(\d+)$", line.strip())
         if not m:
             break
-        counts[m.group(1)] = int(m.group(2))
+        if m.group(1) != "total":
+            counts[m.group(1)] = int(m.group(2))
     return counts
 
 
