@@ -21,6 +21,7 @@ from . import __version__, stages
 from .datasets import DatasetError
 from .scene import Scene, SceneError
 from .simulate import SimulationError
+from .resources import ResourceError
 from .timestep import TimeStepError
 
 log = logging.getLogger("granular")
@@ -120,7 +121,7 @@ def main(argv=None):
     handlers = _setup_logging(getattr(args, "log", None), getattr(args, "quiet", False))
     try:
         {"run": _run, "catalog": _catalog, "lineage": _lineage, "vtp": _vtp}[args.command](args)
-    except (SceneError, TimeStepError, DatasetError) as err:
+    except (SceneError, TimeStepError, DatasetError, ResourceError) as err:
         log.error("%s", err)
         return 2
     except SimulationError as err:

@@ -11,6 +11,8 @@ M = 143.7 kg); it applies to generated scenes only, an explicit list keeps ``den
 
 import numpy as np
 
+from .resources import check_memory
+
 
 def sphere_volume(radius):
     """Volume (m^3) of spheres of the given radii (m)."""
@@ -34,6 +36,7 @@ def grid_centres(scene):
 def particles(scene):
     """Initial particles of a scene: a dict of ``position``, ``velocity``,
     ``angular_velocity`` (N, 3) and ``radius``, ``mass`` (N,), float64 contiguous."""
+    check_memory(scene)
     p = scene.particles
     rho = scene.material.density
     if p.explicit is not None:

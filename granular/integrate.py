@@ -120,6 +120,51 @@ def kinetic_energy(vel, omega, mass, inertia):
 
 
 @njit(cache=True)
+def elastic_energy(frictional, pos, radius, nl_start, nl_j, xi_pair, w_normal, w_offset,
+                   xi_wall, kn_coef, kt_coef, hertz):
+    """Elastic energy (J) stored in the contacts of the current state, for the energy guard.
+
+    Normal: the work of ``F_n^e`` from contact onset, ``kn_coef R_ij^(2-alpha) h^(alpha+1)/
+    (alpha+1)``; tangential (frictional scenes): ``k_t |xi|^2/2`` with ``k_t = kt_coef
+    sqrt(R_ij h)`` at the current overlap (exact for a fixed overlap; the spring's stiffness
+    follows h, so this part is an estimate). Walls as in :mod:`granular.contact`.
+    """
+    e = 0.0
+    n = pos.shape[0]
+    for i in range(n):
+        ri = radius[i]
+        for k in range(nl_start[i], nl_start[i + 1]):
+            j = nl_j[k]
+            rsum = ri + radius[j]
+            d2 = ((pos[i, 0] - pos[j, 0]) ** 2 + (pos[i, 1] - pos[j, 1]) ** 2
+                  + (pos[i, 2] - pos[j, 2]) ** 2)
+            if d2 >= rsum * rsum:
+                continue
+            h = rsum - np.sqrt(d2)
+            r_ij = ri * radius[j] / rsum
+            if hertz:
+                e += 0.4 * kn_coef * np.sqrt(r_ij * h) * h * h
+            else:
+                e += 0.5 * kn_coef * r_ij * h * h
+            if frictional:
+                e += 0.5 * kt_coef * np.sqrt(r_ij * h) * (
+                    xi_pair[k, 0] ** 2 + xi_pair[k, 1] ** 2 + xi_pair[k, 2] ** 2)
+        for w in range(w_offset.shape[0]):
+            h = ri - (pos[i, 0] * w_normal[w, 0] + pos[i, 1] * w_normal[w, 1]
+                      + pos[i, 2] * w_normal[w, 2] - w_offset[w])
+            if h <= 0.0:
+                continue
+            if hertz:
+                e += 0.4 * kn_coef * np.sqrt(ri * h) * h * h
+            else:
+                e += 0.5 * kn_coef * ri * h * h
+            if frictional:
+                e += 0.5 * kt_coef * np.sqrt(ri * h) * (
+                    xi_wall[i, w, 0] ** 2 + xi_wall[i, w, 1] ** 2 + xi_wall[i, w, 2] ** 2)
+    return e
+
+
+@njit(cache=True)
 def evaluate(frictional, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
              w_normal, w_offset, w_vel, xi_wall,
              kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt, update_history,
@@ -150,7 +195,7 @@ def advance(n_steps, scheme, frictional, dt, step0,
             nl_start, nl_j, xi_pair, nl_ref, skin,
             w_normal, w_offset0, w_speed, w_vel, w_offset, xi_wall, wall_force,
             kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, max_overlap,
-            force, torque):
+            force, torque, wall_work):
     """Advance up to ``n_steps`` steps of ``dt`` (s) in place.
 
     Wall ``w`` sits at ``w_offset0[w] + w_speed[w] * t`` with ``t = (step0 + k) dt`` the
@@ -158,7 +203,8 @@ def advance(n_steps, scheme, frictional, dt, step0,
     ``(steps_done, status, max_overlap_ratio, particle, kinetic_energy)`` (the ratio is the
     largest over the steps done, or the offending step's for the guard); status is DONE,
     REBUILD (list must be rebuilt before the next step), OVERLAP or NONFINITE (the guard:
-    the state is that after the offending step).
+    the state is that after the offending step). ``wall_work[0]`` accumulates the work (J)
+    the moving walls do on the particles, ``-dt sum_w wall_force_w . v_w`` each step.
     """
     zero_gravity = np.zeros(3)
     no_int = np.zeros(0, dtype=np.int64)   # no contact records while stepping
@@ -185,6 +231,9 @@ def advance(n_steps, scheme, frictional, dt, step0,
             w_normal, w_offset, w_vel, xi_wall,
             kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, dt, True,
             force, torque, wall_force, no_int, no_int, no_vec, no_vec, no_vec)
+        for w in range(w_offset.shape[0]):
+            wall_work[0] -= dt * (wall_force[w, 0] * w_vel[w, 0] + wall_force[w, 1] * w_vel[w, 1]
+                                  + wall_force[w, 2] * w_vel[w, 2])
         if scheme == GEAR5:
             _gear_correct(pos, vel, acc, d3, d4, d5, force, inv_mass, gravity, dt)
             if frictional:

@@ -18,15 +18,21 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import generate, neighbours, stress
-from .integrate import (DONE, NONFINITE, OVERLAP, REBUILD, SCHEMES, advance, evaluate,
-                        kinetic_energy)
+from .integrate import (DONE, NONFINITE, OVERLAP, REBUILD, SCHEMES, advance, elastic_energy,
+                        evaluate, kinetic_energy)
 from .scene import WALL_LABELS
-from .timestep import choose_dt, law_coefficients
+from .timestep import choose_dt, law_coefficients, time_scales
 
 log = logging.getLogger("granular")
 
 _AXIS = {"x": 0, "y": 1, "z": 2}
 _DEFAULT_SKIN = 0.3   # of the largest radius: fewer rebuilds while particles fall fast
+
+ENERGY = 4            # guard status of an energy jump (checked here at samples, not in advance)
+DEFAULT_MAX_ENERGY_JUMP = 0.1
+"""Energy guard when the scene sets no ``guard.max_energy_jump``: a run stops when its
+mechanical energy less the work of the moving walls rises above its running minimum by more
+than this fraction of the largest kinetic + elastic energy seen (:meth:`Engine.energies`)."""
 
 
 class SimulationError(RuntimeError):
@@ -38,7 +44,7 @@ class SimulationError(RuntimeError):
 
 
 class InstabilityError(SimulationError):
-    """The guard stopped a run (non-finite values or an excessive overlap)."""
+    """The guard stopped a run (non-finite values, an excessive overlap or an energy jump)."""
 
 
 class SettleError(SimulationError):
@@ -114,9 +120,19 @@ class Engine:
     ``particles`` is a dict as made by :func:`granular.generate.particles` and may carry
     ``contact_first``, ``contact_second``, ``tangential_displacement`` (the contacts of a
     saved state, walls as ``-1-wall_index``) whose history is restored.
+
+    The guard stops a run with :class:`InstabilityError` on non-finite values, on an overlap
+    above ``guard.max_overlap_fraction`` (both checked every step), or on an energy jump
+    with no source (checked at every sample): the mechanical energy less the work of the
+    moving walls, ``E - W`` (:meth:`energies`), rising above its running minimum by more
+    than ``max_energy_jump`` times the largest kinetic + elastic energy seen so far
+    (``max_energy_jump``: the argument, else the scene's ``guard.max_energy_jump``, else
+    :data:`DEFAULT_MAX_ENERGY_JUMP`; ``inf``, or a scene value null, disables it). Gravity is inside E and the
+    walls' work is subtracted, so only the integration can make ``E - W`` grow; damping and
+    friction make it fall. The error carries the last good sample's full state.
     """
 
-    def __init__(self, scene, particles, walls=None, dt=None):
+    def __init__(self, scene, particles, walls=None, dt=None, max_energy_jump=None):
         self.scene = scene
         self.walls = walls if walls is not None else Walls.of_scene(scene)
         c = lambda a: np.ascontiguousarray(a, dtype=float)   # noqa: E731
@@ -144,6 +160,12 @@ class Engine:
         self.ke = kinetic_energy(self.vel, self.omega, self.mass, self.inertia)
         self.n_rebuilds = 0
         self.max_overlap_seen = 0.0   # largest overlap / smaller radius met so far
+        if max_energy_jump is None:
+            max_energy_jump = getattr(scene.guard, "max_energy_jump", DEFAULT_MAX_ENERGY_JUMP)
+        self.max_energy_jump = np.inf if max_energy_jump is None else float(max_energy_jump)
+        self.wall_work = np.zeros(1)  # J done by the moving walls on the particles this stage
+        self.max_energy_growth = 0.0  # largest (E - W - running min) / energy scale so far
+        self._energy = None           # guard bookkeeping, started by the first run()
         z = lambda: np.zeros((n, 3))   # noqa: E731
         self.acc, self.d3, self.d4, self.d5 = z(), z(), z(), z()
         self.alpha, self.o3, self.o4, self.o5 = z(), z(), z(), z()
@@ -155,7 +177,7 @@ class Engine:
         if "contact_first" in particles:
             self._restore_history(particles)
         self._initial_forces()
-        self.last_good = self.state()
+        self._keep_good()
 
     # -- set-up ------------------------------------------------------------------------
     def _set_walls(self, walls):
@@ -248,7 +270,9 @@ class Engine:
         self._set_walls(Walls(labels, position, velocity))
         self.step = 0
         self._initial_forces()
-        self.last_good = self.state()
+        self._keep_good()
+        self.wall_work[0] = 0.0
+        self._energy = None
 
     def walls_position_now(self):
         sign = np.array([1.0 if lb.endswith("min") else -1.0 for lb in self.walls.labels])
@@ -271,6 +295,8 @@ class Engine:
         every = max(1, int(round(sample_interval / self.dt)))
         end = self.step + int(round(duration / self.dt)) if end_step is None else end_step
         c = self.scene.contact
+        if self._energy is None:
+            self._energy_start()
         while self.step < end:
             target = min(end, (self.step // every + 1) * every)
             while self.step < target:
@@ -284,7 +310,7 @@ class Engine:
                     self.w_offset, self.xi_wall, self.wall_force,
                     self.kn_coef, self.kt_coef, self.hertz, c.damping_normal,
                     c.damping_tangential, c.friction, self.scene.guard.max_overlap_fraction,
-                    self.force, self.torque)
+                    self.force, self.torque, self.wall_work)
                 self.step += done
                 self.ke = ke
                 self.max_overlap_seen = max(self.max_overlap_seen, worst)
@@ -292,27 +318,125 @@ class Engine:
                     self._rebuild()
                 elif status in (OVERLAP, NONFINITE):
                     self._fail(status, worst, p)
-            self.last_good = self.state()
+            self._check_energy()
+            self._keep_good()
             if progress is not None:
                 progress.update(self.time, self.step, self.ke)
             if on_sample is not None and on_sample(self):
                 return
 
-    def _fail(self, status, worst, p):
-        t = self.time
+    # -- the guard -------------------------------------------------------------------------
+    def energies(self):
+        """Energies (J) of the current state: ``kinetic`` (translation + rotation),
+        ``elastic`` (stored in the contact springs, :func:`granular.integrate.elastic_energy`),
+        ``potential`` (gravitational, ``-sum m g . x``), ``wall_work`` (done on the particles
+        by the moving walls since the stage start) and ``balance`` = kinetic + elastic +
+        potential - wall_work, which no source can raise: only damping, friction and the
+        integration error change it."""
+        el = elastic_energy(self.frictional, self.pos, self.radius, self.nl_start, self.nl_j,
+                            self.xi_pair, self.w_normal, self.w_offset, self.xi_wall,
+                            self.kn_coef, self.kt_coef, self.hertz)
+        ke = kinetic_energy(self.vel, self.omega, self.mass, self.inertia)
+        pe = -float(self.mass @ (self.pos @ self.gravity))
+        w = float(self.wall_work[0])
+        return dict(kinetic=ke, elastic=el, potential=pe, wall_work=w,
+                    balance=ke + el + pe - w)
+
+    def _energy_start(self):
+        e = self.energies()
+        # round-off allowance: the potential is a sum of large terms of either sign
+        roundoff = 1e-9 * float(np.abs(self.mass * (self.pos @ self.gravity)).sum())
+        self._energy = dict(minimum=e["balance"], scale=e["kinetic"] + e["elastic"],
+                            roundoff=roundoff)
+
+    def _check_energy(self):
+        if not np.isfinite(self.max_energy_jump):
+            return
+        e = self.energies()
+        g = self._energy
+        g["scale"] = max(g["scale"], e["kinetic"] + e["elastic"])
+        rise = e["balance"] - g["minimum"]
+        if not np.isfinite(rise):
+            self._fail(NONFINITE, 0.0, -1)
+        if g["scale"] > 0.0:
+            self.max_energy_growth = max(self.max_energy_growth, rise / g["scale"])
+        if rise > self.max_energy_jump * g["scale"] + g["roundoff"]:
+            self._fail(ENERGY, 0.0, -1, (rise, g["scale"], e["wall_work"]))
+        g["minimum"] = min(g["minimum"], e["balance"])
+
+    def _keep_good(self):
+        """Remember the current (checked) state, with the contact history, as the last good one."""
+        self.last_good = self.state()
+        self._good_history = (self.step, self.xi_pair.copy(), self.xi_wall.copy(),
+                              self.nl_start, self.nl_j, self.nl_ref.copy())
+
+    def _rewind_to_last_good(self):
+        """Put the engine back at its last good sample and return that state with its
+        contacts (what a failed stage keeps in ``<out>.lastgood.nc``)."""
+        good = self.last_good
+        if "contact_first" in good:
+            return good
+        self.step = int(good["step"])
+        self.pos[:], self.vel[:], self.omega[:] = (good["position"], good["velocity"],
+                                                   good["angular_velocity"])
+        self.w_offset[:] = self.w_offset0 + self.w_speed * self.time
+        step, xi_pair, xi_wall, start, nbr, ref = self._good_history
+        if step == self.step:
+            self.xi_pair, self.xi_wall = xi_pair.copy(), xi_wall.copy()
+            self.nl_start, self.nl_j, self.nl_ref = start, nbr, ref.copy()
+        else:   # the history went with a state set from outside (a resumed checkpoint)
+            self.xi_pair[:], self.xi_wall[:] = 0.0, 0.0
+            self._rebuild()
+        self._evaluate()
+        self.ke = kinetic_energy(self.vel, self.omega, self.mass, self.inertia)
+        self.last_good = self.full_state()
+        return self.last_good
+
+    def _fail(self, status, worst, p, energy=None):
+        t, step = self.time, self.step
         if status == NONFINITE:
             bad = ~np.isfinite(np.hstack([self.pos, self.vel, self.omega])).all(axis=1)
             p = int(np.argmax(bad)) if bad.any() else p
             cause = "non-finite position or velocity"
+        elif status == ENERGY:
+            rise, scale, work = energy
+            ke = 0.5 * (self.mass * (self.vel ** 2).sum(axis=1)
+                        + self.inertia * (self.omega ** 2).sum(axis=1))
+            p = int(np.argmax(ke))
+            cause = (f"energy jump with no source: the mechanical energy (kinetic + elastic + "
+                     f"gravitational) less the work of the moving walls ({work:.4g} J) rose "
+                     f"{rise:.4g} J above its running minimum, {rise / scale:.3g} of the "
+                     f"energy scale {scale:.4g} J (largest kinetic + elastic energy so far), "
+                     f"above guard.max_energy_jump = {self.max_energy_jump:g}; the fastest "
+                     f"particle is {p}, the largest overlap "
+                     f"{self._largest_overlap():.3g} of the smaller radius")
         else:
             cause = (f"overlap {worst:.3g} of the smaller radius, above "
                      f"guard.max_overlap_fraction = {self.scene.guard.max_overlap_fraction:g}")
+        suggest = 0.5 * self.dt
+        try:
+            ts = time_scales(self.scene, self.last_good["position"], self.last_good["velocity"],
+                             self.radius, self.mass)
+            auto = min(self.scene.integrator.dt_fraction * ts.contact_period, 0.5 * ts.bound)
+            suggest = min(suggest, auto)
+            hint = (f"; dt: auto gives {auto:.3g} s, the {self.scene.integrator.scheme} "
+                    f"stability bound of the stiffest single contact is {ts.bound:.3g} s")
+        except (ValueError, FloatingPointError, ZeroDivisionError):
+            hint = ""
+        good = self._rewind_to_last_good()
         raise InstabilityError(
-            f"unstable run stopped at t = {t:.6g} s (step {self.step}): particle {p}: {cause}. "
+            f"unstable run stopped at t = {t:.6g} s (step {step}): particle {p}: {cause}. "
             f"Likely cause: the time step dt = {self.dt:.3g} s is too large for the contact "
-            f"stiffness or impact speed (try dt <= {0.5 * self.dt:.3g} s or dt: auto), or "
+            f"stiffness or impact speed (try dt <= {suggest:.3g} s{hint}), or "
             f"the particles are driven harder than the material allows. The last good state "
-            f"(t = {self.last_good['time']:.6g} s) is kept.", self.last_good)
+            f"(t = {good['time']:.6g} s) is kept.", good)
+
+    def _largest_overlap(self):
+        """Largest overlap / smaller radius of the current state."""
+        force, torque, wall_force = self.force.copy(), self.torque.copy(), self.wall_force.copy()
+        _, _, worst, _ = self._evaluate()
+        self.force[:], self.torque[:], self.wall_force[:] = force, torque, wall_force
+        return worst
 
     # -- output ----------------------------------------------------------------------------
     def contacts(self):
