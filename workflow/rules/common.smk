@@ -2,8 +2,7 @@
 # carry no other Python logic.
 from snakemake.utils import validate
 
-from granular import sweeps as _sweeps
-from granular.scene import Scene, SceneError
+from granular.config import plan
 from granular.stages import parameters
 
 validate(config, "../schemas/config.schema.yaml")
@@ -11,46 +10,11 @@ validate(config, "../schemas/config.schema.yaml")
 RESULTS = config["results"]
 ANALYSIS = config["analysis"]
 
-
-def _scene(where, mapping, base=None):
-    """A validated scene; an error names the config key it came from."""
-    try:
-        return base.updated(mapping) if base is not None else Scene.from_mapping(mapping)
-    except SceneError as err:
-        raise SceneError(f"config key '{where}': {err}") from None
-
-
-def _check_names(key, names, defined):
-    for name in names:
-        if name not in defined:
-            raise ValueError(f"config key '{key}': {name!r} is not defined; "
-                             f"defined: {', '.join(defined) or 'none'}")
-
-
-BASE = _scene("base", config.get("base", {}))
-_check_names("run", config["run"], config["scenes"])
-_check_names("run_sweeps", config["run_sweeps"], config["sweeps"])
-
-# scene key (its folder below RESULTS) -> validated Scene; every scene is validated before
-# anything runs, so a bad value stops the workflow at once
-SCENES = {}
-OUTPUTS = {}
-for _name, _entry in config["scenes"].items():
-    SCENES[_name] = _scene(f"scenes.{_name}.scene", {**_entry["scene"], "name": _name}, BASE)
-    OUTPUTS[_name] = _entry["outputs"]
-
-SWEEP_CASES = {}
-for _sweep in config["run_sweeps"]:
-    _spec = config["sweeps"][_sweep]
-    _scene(f"sweeps.{_sweep}.scene", _spec["scene"], BASE)
-    SWEEP_CASES[_sweep] = []
-    for _case, _mu, _n, _seed in _sweeps.cases(_spec):
-        _key = f"sweeps/{_sweep}/{_case}"
-        try:
-            SCENES[_key] = _sweeps.case_scene(BASE, _spec, _mu, _n, _seed, f"{_sweep}_{_case}")
-        except SceneError as err:
-            raise SceneError(f"config key 'sweeps.{_sweep}' (case {_case}): {err}") from None
-        SWEEP_CASES[_sweep].append((_key, _mu, _n, _seed))
+# every scene is validated before anything runs, so a bad value stops the workflow at once
+PLAN = plan(config)
+SCENES = PLAN.scenes  # scene key (its folder below RESULTS) -> Scene
+OUTPUTS = PLAN.outputs
+SWEEP_CASES = PLAN.sweep_cases
 
 
 wildcard_constraints:
