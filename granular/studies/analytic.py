@@ -84,16 +84,19 @@ QUANTITIES = {
     "compaction": ("sigma33", "bottom_reaction", "positions"),
 }
 LABELS = {
-    "restitution": "restitution $e$",
-    "contact_time": "contact time $t_c$",
-    "peak_overlap": "peak overlap $h_{max}$",
-    "rebound_speed": "rebound speed",
-    "transition_time": "transition time $t^*$",
-    "final_speed": "rolling speed $v_f$",
-    "sigma33": r"$\sigma_{33}$ (Eq. 1)",
-    "bottom_reaction": "bottom reaction",
-    "positions": "final positions",
+    "restitution": "$e$",
+    "contact_time": "$t_c$",
+    "peak_overlap": "$h_{max}$",
+    "rebound_speed": "$v_{out}$",
+    "transition_time": "$t^*$",
+    "final_speed": "$v_f$",
+    "sigma33": r"$\sigma_{33}$",
+    "bottom_reaction": r"$R_{bottom}$",
+    "positions": r"$x_{final}$",
 }
+"""Short symbols of the quantities in the figure (restitution, contact time, peak overlap,
+rebound speed, transition time, rolling speed, sigma_33 of Eq. 1, bottom reaction, final
+positions)."""
 CRITICAL = ("restitution", "contact_time", "sigma33")
 """The quantities the recommended time step must keep within TARGET (issue 5)."""
 
@@ -493,7 +496,7 @@ def rows_dataset(rows):
     data = {}
     for k, (units, long_name) in _ROW_VARS.items():
         values = [r[k] for r in rows]
-        arr = np.array(values, dtype=str if isinstance(values[0], str) else
+        arr = np.array(values, dtype=object if isinstance(values[0], str) else
                        (np.int8 if k == "stable" else float))
         data[k] = xr.Variable(("run",), arr, {"units": units, "long_name": long_name}
                               if units else {"long_name": long_name})
@@ -541,6 +544,8 @@ def summarise(datasets_in, target=TARGET, default_fraction=0.01):
     and ``recommended_dt_fraction(scheme)``: the smallest such fraction over the CRITICAL
     quantities, with the quantity that sets it."""
     rows = xr.concat([d[list(_ROW_VARS)] for d in datasets_in], dim="run")
+    for v in rows.variables.values():
+        v.encoding = {}            # a string width read from one input must not truncate others
     refs = [d["reference_difference"] for d in datasets_in if "reference_difference" in d]
     case, qty, sch = (rows[k].values.astype(str) for k in ("case", "quantity", "scheme"))
     fits = []
@@ -570,7 +575,7 @@ def summarise(datasets_in, target=TARGET, default_fraction=0.01):
     out = rows.copy()
     for k, (units, long_name) in meta.items():
         values = [r[k] for r in fits]
-        arr = np.array(values, dtype=str if isinstance(values[0], str) else float)
+        arr = np.array(values, dtype=object if isinstance(values[0], str) else float)
         attrs = {"long_name": long_name} | ({"units": units} if units else {})
         out[k] = xr.Variable(("fit",), arr, attrs)
     schemes = sorted(set(sch), key=lambda s: SCHEMES.index(s) if s in SCHEMES else 99)
@@ -582,12 +587,12 @@ def summarise(datasets_in, target=TARGET, default_fraction=0.01):
         best = min(cand) if cand else (np.nan, "")
         rec.append(best[0])
         limit.append(best[1])
-    out = out.assign_coords(scheme_name=("scheme_name", np.array(schemes, dtype=str)))
+    out = out.assign_coords(scheme_name=("scheme_name", np.array(schemes, dtype=object)))
     out["recommended_dt_fraction"] = xr.Variable(
         ("scheme_name",), np.array(rec, float),
         {"units": "1", "long_name": f"largest tested dt_fraction keeping {', '.join(CRITICAL)} "
                                     f"within {target:g} in every case"})
-    out["recommendation_set_by"] = xr.Variable(("scheme_name",), np.array(limit, dtype=str),
+    out["recommendation_set_by"] = xr.Variable(("scheme_name",), np.array(limit, dtype=object),
                                                {"long_name": "case/quantity that sets it"})
     if refs:
         out["reference_difference"] = xr.concat(refs, dim="compaction_case")
@@ -625,9 +630,13 @@ def _order_text(summary, k):
 
 def figure(summary, out):
     """Error against run time, one log-log panel per case, both integrators (Gear-5 solid
-    circles, Verlet dashed squares), one colour per quantity; the fitted order in the
-    legend; the target accuracy dashed; the runs at the default dt_fraction ringed. Drawn
-    from the summary dataset of :func:`summarise` only. Writes the PNG ``out``."""
+    line and filled circles, Verlet dashed line and open squares), one colour per quantity;
+    the fitted order in the legend; the target accuracy dotted; the runs at the default
+    dt_fraction ringed; the last panel explains. Drawn from the summary dataset of
+    :func:`summarise` only. Writes the PNG ``out``."""
+    from matplotlib import ticker
+    from matplotlib.lines import Line2D
+
     from .. import figures as F
     plt = F.plt
     cases = list(dict.fromkeys(summary["case"].values.astype(str)))
@@ -640,45 +649,66 @@ def figure(summary, out):
         fig = plt.figure(figsize=FIGSIZE, layout="constrained")
         try:
             ncol = 3
-            nrow = int(np.ceil(len(cases) / ncol))
+            nrow = int(np.ceil((len(cases) + 1) / ncol))
             axes = fig.subplots(nrow, ncol, squeeze=False).ravel()
             for ax, name in zip(axes, cases):
                 quantities = list(dict.fromkeys(qty[case == name]))
+                drawn, handles = [], []
                 for qi, q in enumerate(quantities):
+                    orders = []
                     for scheme, (ls, mk) in (("gear5", ("-", "o")), ("verlet", ("--", "s"))):
                         sel = (case == name) & (qty == q) & (sch == scheme) & (stable == 1)
                         if not sel.any():
                             continue
                         o = np.argsort(frac[sel])
                         x, y, f = rt[sel][o], np.maximum(err[sel][o], ROUNDOFF), frac[sel][o]
-                        k = fits[name, q, scheme]
+                        drawn.append(y)
+                        orders.append(_order_text(summary, fits[name, q, scheme]))
                         ax.plot(x, y, ls=ls, marker=mk, color=F.COLORS[qi], ms=3.0, lw=0.9,
-                                mfc="white" if scheme == "verlet" else F.COLORS[qi],
-                                label=f"{LABELS.get(q, q)}, {SCHEME_LABELS[scheme]}: "
-                                      f"{_order_text(summary, k)}")
+                                mfc="white" if scheme == "verlet" else F.COLORS[qi], mew=0.8)
                         near = np.abs(f / default - 1.0) < 0.05
-                        ax.plot(x[near], y[near], ls="none", marker="o", ms=6.5, mfc="none",
-                                mec="0.15", mew=0.6)
-                ax.axhline(target, color="0.45", ls=":", lw=0.8)
+                        ax.plot(x[near], y[near], ls="none", marker="o", ms=7.0, mfc="none",
+                                mec="0.15", mew=0.6, zorder=4)
+                    orders = [o.replace("p = ", "") for o in orders]
+                    text = ("exact" if set(orders) == {"exact"}
+                            else "p = " + " | ".join(orders))
+                    handles.append(Line2D([], [], color=F.COLORS[qi], lw=1.2,
+                                          label=f"{LABELS.get(q, q)}: {text}"))
+                ax.axhline(target, color="0.45", ls=":", lw=0.9)
                 ax.set_xscale("log")
                 ax.set_yscale("log")
+                ys = np.concatenate(drawn) if drawn else np.array([target])
+                lo, hi = np.log10(ys.min()), np.log10(max(ys.max(), target)) + 0.5
+                room = 0.09 * len(handles) + 0.06        # axes fraction the legend takes
+                lo -= max(0.3, room * (hi - lo) / (1.0 - room))
+                ax.set_ylim(10.0 ** lo, 10.0 ** hi)
+                ax.xaxis.set_minor_formatter(ticker.NullFormatter())
+                ax.yaxis.set_major_locator(ticker.LogLocator(numticks=8))
+                ax.yaxis.set_minor_formatter(ticker.NullFormatter())
                 ax.set_title(_case_title(name))
                 ax.set_xlabel("run time (s)")
                 ax.set_ylabel("relative error")
-                ax.legend(loc="upper right", fontsize=5.5, handlelength=2.2, borderaxespad=0.3,
-                          labelspacing=0.25)
+                ax.legend(handles=handles, loc="lower left", fontsize=6,
+                          handlelength=1.6, borderaxespad=0.3, labelspacing=0.2)
             for ax in axes[len(cases):]:
                 ax.axis("off")
-                ax.text(0.0, 0.95,
-                        f"error against run time (best of repeats, numba compilation "
-                        f"excluded)\nfor time steps from 0.0025 of the contact period to "
-                        f"{LIMIT_FRACTION:g} of\neach scheme's stability bound.\n"
-                        f"p: observed order, slope of log error vs log dt\n"
-                        f"(dt_fraction <= {FIT_MAX_FRACTION:g}); exact: round-off only.\n"
-                        f"ringed: dt_fraction = {default:g} (the default).\n"
-                        f"dotted: {100 * target:g} % accuracy.\n"
-                        f"errors below {ROUNDOFF:g} drawn at {ROUNDOFF:g}.",
-                        transform=ax.transAxes, va="top", fontsize=6.5)
+            axes[len(cases)].text(
+                0.02, 0.98,
+                "Best wall time of repeated runs, numba\n"
+                "compilation excluded; dt from 0.0025 of the\n"
+                f"contact period to {LIMIT_FRACTION:g} of each scheme's\n"
+                "single-contact stability bound.\n\n"
+                "solid, filled: Gear-5; dashed, open: Verlet.\n"
+                "p = Gear-5 | Verlet: observed order, slope\n"
+                f"of log error against log dt for dt/t_c <= {FIT_MAX_FRACTION:g};\n"
+                "exact: round-off only.\n"
+                f"ringed: the default dt/t_c = {default:g}.\n"
+                f"dotted: {100 * target:g} % error.\n"
+                f"errors below {ROUNDOFF:g} drawn at {ROUNDOFF:g}.\n"
+                "impacts and sliding: against closed forms;\n"
+                "compaction: against the same scheme\n"
+                "at half the finest dt.",
+                transform=axes[len(cases)].transAxes, va="top", fontsize=6.5, linespacing=1.3)
             F._save(fig, out, F._sources(summary))
         finally:
             plt.close(fig)
@@ -716,13 +746,19 @@ def markdown(summary):
                                         for v in ("fit_case", "fit_quantity", "fit_scheme")))):
         sel = (case == c) & (qty == q) & (sch == s)
         near = np.argmin(np.abs(np.log(frac[sel] / default)))
-        order = ("exact" if int(summary["exact_to_roundoff"].values[k])
-                 else _g(summary["order"].values[k], ".2f"))
+        exact = int(summary["exact_to_roundoff"].values[k])
+        order = "exact" if exact else _g(summary["order"].values[k], ".2f")
+        fit_f = summary["fraction_from_fit"].values[k]
+        top = summary["largest_stable_fraction"].values[k]
+        fit_text = (f"> {top:.4g} (stable limit)" if np.isfinite(fit_f) and fit_f > top
+                    else _g(fit_f, ".3g"))
+        at_default = summary["error_at_default"].values[k]
+        at_default = f"< {ROUNDOFF:g}" if exact else _g(at_default, ".2e")
         lines.append(
             f"| {c} | {q} | {SCHEME_LABELS.get(s, s)} | {order} "
-            f"| {_g(summary['error_at_default'].values[k], '.2e')} | {_g(rt[sel][near], '.3g')} "
+            f"| {at_default} | {_g(rt[sel][near], '.3g')} "
             f"| {_g(summary['fraction_within_target'].values[k], '.4g')} "
-            f"| {_g(summary['fraction_from_fit'].values[k], '.3g')} "
+            f"| {fit_text} "
             f"| {_g(summary['largest_stable_fraction'].values[k], '.4g')} |")
     unstable = [(c, s, f) for c, q, s, f, st in zip(case, qty, sch, frac, summary["stable"].values)
                 if not st and q == QUANTITIES["compaction"][0]]
@@ -761,8 +797,8 @@ def compaction_dataset(rows, between):
         ("compaction_case", "compaction_quantity"),
         np.array([[between[c].get(q, np.nan) for q in qs] for c in cases], float),
         {"units": "1", "long_name": "difference of the Gear-5 and Verlet reference runs"})
-    return ds.assign_coords(compaction_case=np.array(cases, dtype=str),
-                            compaction_quantity=np.array(qs, dtype=str))
+    return ds.assign_coords(compaction_case=np.array(cases, dtype=object),
+                            compaction_quantity=np.array(qs, dtype=object))
 
 
 # ------------------------------------------------------------- stages of the workflow
