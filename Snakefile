@@ -19,6 +19,14 @@ include: "workflow/rules/figures.smk"
 include: "workflow/rules/outputs.smk"
 
 
+# small bookkeeping rules run where Snakemake runs, never as cluster jobs
+localrules:
+    all,
+    catalog,
+    paper_reference,
+    stress_table,
+
+
 rule all:
     input:
         all_targets(),

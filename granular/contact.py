@@ -30,11 +30,15 @@ spring-dashpot's classical rule, which gives ``e = exp(-gamma_n t_c/2)``).
 The kernels are numba functions over structure-of-arrays inputs. ``forces_frictional`` is
 the general law; ``forces_frictionless`` is the same law with ``mu = 0`` and no tangential
 history, rotation or torque, which a frictionless scene does not need. Both give the same
-forces (bit for bit) for ``mu = 0``.
+forces (bit for bit) for ``mu = 0``. Each is a loop over the rows of the neighbour list
+(``frictional_rows``, ``frictionless_rows`` take a range of rows); :func:`forces_blocks` runs
+fixed blocks of rows in parallel, each into its own accumulator, and :func:`add_blocks` sums
+the accumulators in block order (:mod:`granular.parallel`: deterministic for a given thread
+count, the serial result up to the order of summation).
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 
 @njit(cache=True)
@@ -107,13 +111,28 @@ def forces_frictional(pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
     first, contact point, xi. Returns ``(n_recorded, max_overlap_ratio, particle_of_max)``
     where the ratio is h over the smaller radius.
     """
-    n = pos.shape[0]
+    return frictional_rows(0, pos.shape[0], pos, vel, omega, radius, mass, nl_start, nl_j,
+                           xi_pair, w_normal, w_offset, w_vel, xi_wall,
+                           kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt,
+                           force, torque, wall_force, update_history,
+                           rec_first, rec_second, rec_force, rec_point, rec_xi)
+
+
+@njit(cache=True)
+def frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
+                    w_normal, w_offset, w_vel, xi_wall,
+                    kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt,
+                    force, torque, wall_force, update_history,
+                    rec_first, rec_second, rec_force, rec_point, rec_xi):
+    """:func:`forces_frictional` over the rows ``i0 <= i < i1`` of the neighbour list (their
+    pairs and their wall contacts) only. A row adds to its particle i and to partners
+    j > i, never to a particle before ``i0``."""
     n_walls = w_offset.shape[0]
     record = rec_first.shape[0] > 0
     n_rec = 0
     worst = 0.0
     worst_p = -1
-    for i in range(n):
+    for i in range(i0, i1):
         ri = radius[i]
         mi = mass[i]
         for k in range(nl_start[i], nl_start[i + 1]):
@@ -265,13 +284,23 @@ def forces_frictionless(pos, vel, radius, mass, nl_start, nl_j,
     torque; same arguments and records where they apply. Returns
     ``(n_recorded, max_overlap_ratio, particle_of_max)``.
     """
-    n = pos.shape[0]
+    return frictionless_rows(0, pos.shape[0], pos, vel, radius, mass, nl_start, nl_j,
+                             w_normal, w_offset, w_vel, kn_coef, hertz, gamma_n, force,
+                             wall_force, rec_first, rec_second, rec_force, rec_point)
+
+
+@njit(cache=True)
+def frictionless_rows(i0, i1, pos, vel, radius, mass, nl_start, nl_j,
+                      w_normal, w_offset, w_vel, kn_coef, hertz, gamma_n, force, wall_force,
+                      rec_first, rec_second, rec_force, rec_point):
+    """:func:`forces_frictionless` over the rows ``i0 <= i < i1`` only (as
+    :func:`frictional_rows`)."""
     n_walls = w_offset.shape[0]
     record = rec_first.shape[0] > 0
     n_rec = 0
     worst = 0.0
     worst_p = -1
-    for i in range(n):
+    for i in range(i0, i1):
         ri = radius[i]
         mi = mass[i]
         for k in range(nl_start[i], nl_start[i + 1]):
@@ -354,3 +383,78 @@ def forces_frictionless(pos, vel, radius, mass, nl_start, nl_j,
                 rec_point[n_rec, 2] = pos[i, 2] - dist * nz
                 n_rec += 1
     return n_rec, worst, worst_p
+
+
+@njit(cache=True, parallel=True)
+def forces_blocks(frictional, blocks, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
+                  w_normal, w_offset, w_vel, xi_wall,
+                  kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt, update_history,
+                  acc_force, acc_torque, wall_force, acc_wall, worst, worst_p):
+    """The contact forces of the row blocks ``blocks[b]:blocks[b+1]``, the blocks in parallel.
+
+    Race-free scatter: a row adds its pairs' forces to i and to j > i, so two blocks may add
+    to the same particle; each block therefore has its own accumulators ``acc_force[b]``,
+    ``acc_torque[b]`` (N, 3; ``acc_torque`` may be (B, 0, 3) when frictionless) and
+    ``acc_wall[b]`` (W, 3), which it zeroes from its first row on (it touches no particle
+    before it). Each block's largest overlap ratio and its particle go to ``worst[b]``,
+    ``worst_p[b]``. Then, in block order: ``wall_force`` (W, 3) is set to the sum of the
+    ``acc_wall``; the particles' sums are left to :func:`add_blocks`, which the corrector
+    calls per particle. The history is advanced as in the serial kernels (each pair and wall
+    contact belongs to one row, so to one block). Returns ``(max_overlap_ratio, particle)``
+    as the serial kernels do.
+    """
+    nb = blocks.shape[0] - 1
+    no_int = np.zeros(0, dtype=np.int64)    # no contact records in parallel
+    no_vec = np.zeros((0, 3))
+    for b in prange(nb):
+        i0 = blocks[b]
+        f = acc_force[b]
+        t = acc_torque[b]
+        wf = acc_wall[b]
+        for i in range(i0, f.shape[0]):
+            for d in range(3):
+                f[i, d] = 0.0
+        for i in range(i0, t.shape[0]):
+            for d in range(3):
+                t[i, d] = 0.0
+        for w in range(wf.shape[0]):
+            for d in range(3):
+                wf[w, d] = 0.0
+        if frictional:
+            r = frictional_rows(i0, blocks[b + 1], pos, vel, omega, radius, mass, nl_start,
+                                nl_j, xi_pair, w_normal, w_offset, w_vel, xi_wall,
+                                kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt,
+                                f, t, wf, update_history, no_int, no_int, no_vec, no_vec, no_vec)
+        else:
+            r = frictionless_rows(i0, blocks[b + 1], pos, vel, radius, mass, nl_start, nl_j,
+                                  w_normal, w_offset, w_vel, kn_coef, hertz, gamma_n, f, wf,
+                                  no_int, no_int, no_vec, no_vec)
+        worst[b] = r[1]
+        worst_p[b] = r[2]
+    for w in range(wall_force.shape[0]):
+        for d in range(3):
+            s = acc_wall[0, w, d]
+            for b in range(1, nb):
+                s += acc_wall[b, w, d]
+            wall_force[w, d] = s
+    best = 0.0
+    best_p = -1
+    for b in range(nb):        # the serial rule: the first strictly larger ratio wins
+        if worst[b] > best:
+            best = worst[b]
+            best_p = worst_p[b]
+    return best, best_p
+
+
+@njit(cache=True)
+def add_blocks(i0, i1, blocks, acc, out):
+    """``out[i] = sum_b acc[b, i]`` for ``i0 <= i < i1``, over the blocks that reach i (those
+    starting at or before i, see :func:`forces_blocks`), in block order."""
+    nb = blocks.shape[0] - 1
+    for i in range(i0, i1):
+        for d in range(3):
+            s = acc[0, i, d]
+            for b in range(1, nb):
+                if blocks[b] <= i:
+                    s += acc[b, i, d]
+            out[i, d] = s

@@ -20,10 +20,11 @@ rebuild, sampling and bookkeeping between calls.
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
-from .contact import forces_frictional, forces_frictionless
-from .neighbours import needs_rebuild
+from .contact import add_blocks, forces_blocks, forces_frictional, forces_frictionless
+from .neighbours import past_half_skin
+from .parallel import even_blocks, row_blocks
 from .timestep import GEAR5_CORRECTOR
 
 GEAR5, VERLET = 0, 1
@@ -37,9 +38,6 @@ _C0, _C1, _C2, _C3, _C4, _C5 = GEAR5_CORRECTOR
 
 @njit(cache=True)
 def _gear_predict(x, v, a, d3, d4, d5, dt):
-    # flat loops over the contiguous (N, 3) arrays vectorise
-    x, v, a, d3, d4, d5 = (x.reshape(-1), v.reshape(-1), a.reshape(-1), d3.reshape(-1),
-                           d4.reshape(-1), d5.reshape(-1))
     h2 = dt * dt / 2.0
     h3 = h2 * dt / 3.0
     h4 = h3 * dt / 4.0
@@ -54,7 +52,6 @@ def _gear_predict(x, v, a, d3, d4, d5, dt):
 
 @njit(cache=True)
 def _gear_predict_rot(w, al, o3, o4, o5, dt):
-    w, al, o3, o4, o5 = w.reshape(-1), al.reshape(-1), o3.reshape(-1), o4.reshape(-1), o5.reshape(-1)
     h2 = dt * dt / 2.0
     h3 = h2 * dt / 3.0
     h4 = h3 * dt / 4.0
@@ -66,9 +63,48 @@ def _gear_predict_rot(w, al, o3, o4, o5, dt):
 
 
 @njit(cache=True)
+def _half_kick(v, a, dt):
+    h = 0.5 * dt
+    for k in range(v.shape[0]):
+        v[k] += h * a[k]
+
+
+@njit(cache=True)
+def _drift(x, v, dt):
+    for k in range(x.shape[0]):
+        x[k] += dt * v[k]
+
+
+@njit(cache=True)
+def _flat(a, i0, i1):
+    """Components ``3 i0 ... 3 i1`` of a contiguous (N, 3) array, as a flat view: loops from
+    0 over a view (not from ``3 i0`` over the whole) vectorise."""
+    return a.reshape(-1)[3 * i0:3 * i1]
+
+
+@njit(cache=True)
+def _predict_rows(i0, i1, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
+                  omega, alpha, o3, o4, o5):
+    """The first half of a step for particles ``i0 <= i < i1``: Gear-5's Taylor predictor
+    (translation, and rotation one order down when frictional), or Verlet's first kick and
+    drift (and the rotation's kick). Flat loops over the components."""
+    x, v, a = _flat(pos, i0, i1), _flat(vel, i0, i1), _flat(acc, i0, i1)
+    if scheme == GEAR5:
+        _gear_predict(x, v, a, _flat(d3, i0, i1), _flat(d4, i0, i1), _flat(d5, i0, i1), dt)
+        if frictional:
+            _gear_predict_rot(_flat(omega, i0, i1), _flat(alpha, i0, i1), _flat(o3, i0, i1),
+                              _flat(o4, i0, i1), _flat(o5, i0, i1), dt)
+    else:
+        _half_kick(v, a, dt)
+        _drift(x, v, dt)
+        if frictional:
+            _half_kick(_flat(omega, i0, i1), _flat(alpha, i0, i1), dt)
+
+
+@njit(cache=True)
 def _gear_correct(x, v, a, d3, d4, d5, force, inv_mass, gravity, dt):
-    """Correct with the new accelerations ``F/m + g``; also the ones of rotation when given
-    torque and inverse inertia instead (``x`` is then empty: pass w for v)."""
+    """Gear-5 corrector with the new accelerations ``F/m + g``; also the one of rotation
+    when given torque and inverse inertia instead (``x`` is then empty: pass w for v)."""
     cx = _C0 * dt * dt / 2.0
     cv = _C1 * dt / 2.0
     c3 = 3.0 * _C3 / dt
@@ -88,25 +124,93 @@ def _gear_correct(x, v, a, d3, d4, d5, force, inv_mass, gravity, dt):
 
 
 @njit(cache=True)
-def _half_kick(v, a, dt):
+def _kick_with(v, a, force, inv_mass, gravity, dt):
+    """Verlet's second half: ``a = F/m + g`` and ``v += a dt/2``."""
     h = 0.5 * dt
     for i in range(v.shape[0]):
         for d in range(3):
+            a[i, d] = force[i, d] * inv_mass[i] + gravity[d]
             v[i, d] += h * a[i, d]
 
 
 @njit(cache=True)
-def _drift(x, v, dt):
-    for i in range(x.shape[0]):
-        for d in range(3):
-            x[i, d] += dt * v[i, d]
+def _energy_and_rebuild(pos, vel, omega, mass, inertia, nl_ref, dt, skin):
+    """Twice the kinetic energy, summed in particle order as :func:`kinetic_energy` does,
+    and whether a particle may pass half the skin within the next step
+    (:func:`granular.neighbours.needs_rebuild`), in one pass."""
+    half = 0.5 * skin
+    e = 0.0
+    rebuild = False
+    for i in range(vel.shape[0]):
+        e += mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
+        e += inertia[i] * (omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2)
+        if not rebuild:
+            rebuild = past_half_skin(pos[i, 0] - nl_ref[i, 0], pos[i, 1] - nl_ref[i, 1],
+                                     pos[i, 2] - nl_ref[i, 2], vel[i, 0], vel[i, 1],
+                                     vel[i, 2], dt, half)
+    return e, rebuild
 
 
 @njit(cache=True)
-def _set_acceleration(a, force, inv_mass, gravity):
-    for i in range(a.shape[0]):
-        for d in range(3):
-            a[i, d] = force[i, d] * inv_mass[i] + gravity[d]
+def _finish_rows(i0, i1, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
+                 omega, alpha, o3, o4, o5, force, torque, inv_mass, inv_inertia, gravity,
+                 mass, inertia, nl_ref, skin):
+    """The second half of a step for particles ``i0 <= i < i1`` (their slices), with the
+    per-step checks: Gear-5's corrector with the new accelerations ``F/m + g`` (and
+    ``T/I``), or Verlet's new accelerations and second kick; then their part of the kinetic
+    energy and of the rebuild test (:func:`_energy_and_rebuild`). Returns ``(e, rebuild)``,
+    ``e`` twice their kinetic energy (J)."""
+    r = slice(i0, i1)
+    no_gravity = np.zeros(3)
+    if scheme == GEAR5:
+        _gear_correct(pos[r], vel[r], acc[r], d3[r], d4[r], d5[r], force[r], inv_mass[r],
+                      gravity, dt)
+        if frictional:
+            _gear_correct(pos[0:0], omega[r], alpha[r], o3[r], o4[r], o5[r], torque[r],
+                          inv_inertia[r], no_gravity, dt)
+    else:
+        _kick_with(vel[r], acc[r], force[r], inv_mass[r], gravity, dt)
+        if frictional:
+            _kick_with(omega[r], alpha[r], torque[r], inv_inertia[r], no_gravity, dt)
+    return _energy_and_rebuild(pos[r], vel[r], omega[r], mass[r], inertia[r], nl_ref[r],
+                               dt, skin)
+
+
+@njit(cache=True, parallel=True)
+def _predict_blocks(parts, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
+                    omega, alpha, o3, o4, o5):
+    """:func:`_predict_rows` over the particle blocks ``parts``, in parallel."""
+    for b in prange(parts.shape[0] - 1):
+        _predict_rows(parts[b], parts[b + 1], scheme, frictional, dt, pos, vel, acc,
+                      d3, d4, d5, omega, alpha, o3, o4, o5)
+
+
+@njit(cache=True, parallel=True)
+def _finish_blocks(parts, rows, acc_force, acc_torque, scheme, frictional, dt,
+                   pos, vel, acc, d3, d4, d5, omega, alpha, o3, o4, o5, force, torque,
+                   inv_mass, inv_inertia, gravity, mass, inertia, nl_ref, skin, e_b, rebuild_b):
+    """:func:`_finish_rows` over the particle blocks ``parts``, in parallel, each block first
+    summing its particles' forces and torques from the row blocks' accumulators
+    (:func:`granular.contact.add_blocks`). Returns ``(kinetic_energy, rebuild)``, the
+    blocks' energies added in block order."""
+    nb = parts.shape[0] - 1
+    for b in prange(nb):
+        i0 = parts[b]
+        i1 = parts[b + 1]
+        add_blocks(i0, i1, rows, acc_force, force)
+        if frictional:
+            add_blocks(i0, i1, rows, acc_torque, torque)
+        r = _finish_rows(i0, i1, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
+                         omega, alpha, o3, o4, o5, force, torque, inv_mass, inv_inertia,
+                         gravity, mass, inertia, nl_ref, skin)
+        e_b[b] = r[0]
+        rebuild_b[b] = r[1]
+    e = 0.0
+    rebuild = False
+    for b in range(nb):
+        e += e_b[b]
+        rebuild = rebuild or rebuild_b[b]
+    return 0.5 * e, rebuild
 
 
 @njit(cache=True)
@@ -195,7 +299,7 @@ def advance(n_steps, scheme, frictional, dt, step0,
             nl_start, nl_j, xi_pair, nl_ref, skin,
             w_normal, w_offset0, w_speed, w_vel, w_offset, xi_wall, wall_force,
             kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, max_overlap,
-            force, torque, wall_work):
+            force, torque, wall_work, n_threads=1):
     """Advance up to ``n_steps`` steps of ``dt`` (s) in place.
 
     Wall ``w`` sits at ``w_offset0[w] + w_speed[w] * t`` with ``t = (step0 + k) dt`` the
@@ -205,10 +309,24 @@ def advance(n_steps, scheme, frictional, dt, step0,
     REBUILD (list must be rebuilt before the next step), OVERLAP or NONFINITE (the guard:
     the state is that after the offending step). ``wall_work[0]`` accumulates the work (J)
     the moving walls do on the particles, ``-dt sum_w wall_force_w . v_w`` each step.
+
+    ``n_threads`` 1 runs the serial kernels; more run the parallel ones on that many fixed
+    blocks (:mod:`granular.parallel`), the same result up to the order of summation.
     """
-    zero_gravity = np.zeros(3)
     no_int = np.zeros(0, dtype=np.int64)   # no contact records while stepping
     no_vec = np.zeros((0, 3))
+    n = pos.shape[0]
+    parallel = n_threads > 1
+    if parallel:   # one block per thread, fixed by the list and the count: deterministic
+        rows = row_blocks(nl_start, w_offset.shape[0], n_threads)
+        parts = even_blocks(n, n_threads)
+        acc_force = np.empty((n_threads, n, 3))          # each thread has its own forces
+        acc_torque = np.empty((n_threads, n if frictional else 0, 3))
+        acc_wall = np.empty((n_threads, w_offset.shape[0], 3))
+        worst_b = np.empty(n_threads)
+        worst_pb = np.empty(n_threads, dtype=np.int64)
+        e_b = np.empty(n_threads)
+        rebuild_b = np.empty(n_threads, dtype=np.bool_)
     worst = 0.0
     worst_p = -1
     peak = 0.0        # largest overlap ratio over all steps of this call
@@ -217,40 +335,42 @@ def advance(n_steps, scheme, frictional, dt, step0,
         t_next = (step0 + k + 1) * dt
         for w in range(w_offset.shape[0]):
             w_offset[w] = w_offset0[w] + w_speed[w] * t_next
-        if scheme == GEAR5:
-            _gear_predict(pos, vel, acc, d3, d4, d5, dt)
-            if frictional:
-                _gear_predict_rot(omega, alpha, o3, o4, o5, dt)
+        if parallel:
+            _predict_blocks(parts, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
+                            omega, alpha, o3, o4, o5)
+            worst, worst_p = forces_blocks(
+                frictional, rows, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
+                w_normal, w_offset, w_vel, xi_wall,
+                kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, dt, True,
+                acc_force, acc_torque, wall_force, acc_wall, worst_b, worst_pb)
         else:
-            _half_kick(vel, acc, dt)
-            _drift(pos, vel, dt)
-            if frictional:
-                _half_kick(omega, alpha, dt)
-        _, worst, worst_p = evaluate(
-            frictional, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
-            w_normal, w_offset, w_vel, xi_wall,
-            kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, dt, True,
-            force, torque, wall_force, no_int, no_int, no_vec, no_vec, no_vec)
+            _predict_rows(0, n, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
+                          omega, alpha, o3, o4, o5)
+            _, worst, worst_p = evaluate(
+                frictional, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
+                w_normal, w_offset, w_vel, xi_wall,
+                kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, dt, True,
+                force, torque, wall_force, no_int, no_int, no_vec, no_vec, no_vec)
         for w in range(w_offset.shape[0]):
             wall_work[0] -= dt * (wall_force[w, 0] * w_vel[w, 0] + wall_force[w, 1] * w_vel[w, 1]
                                   + wall_force[w, 2] * w_vel[w, 2])
-        if scheme == GEAR5:
-            _gear_correct(pos, vel, acc, d3, d4, d5, force, inv_mass, gravity, dt)
-            if frictional:
-                _gear_correct(no_vec, omega, alpha, o3, o4, o5, torque, inv_inertia,
-                              zero_gravity, dt)
+        # corrector (or second kick), kinetic energy and rebuild test in one pass
+        if parallel:
+            ke, rebuild = _finish_blocks(
+                parts, rows, acc_force, acc_torque, scheme, frictional, dt, pos, vel, acc,
+                d3, d4, d5, omega, alpha, o3, o4, o5, force, torque, inv_mass, inv_inertia,
+                gravity, mass, inertia, nl_ref, skin, e_b, rebuild_b)
         else:
-            _set_acceleration(acc, force, inv_mass, gravity)
-            _half_kick(vel, acc, dt)
-            if frictional:
-                _set_acceleration(alpha, torque, inv_inertia, zero_gravity)
-                _half_kick(omega, alpha, dt)
-        ke = kinetic_energy(vel, omega, mass, inertia)
+            e, rebuild = _finish_rows(
+                0, n, scheme, frictional, dt, pos, vel, acc, d3, d4, d5, omega, alpha,
+                o3, o4, o5, force, torque, inv_mass, inv_inertia, gravity, mass, inertia,
+                nl_ref, skin)
+            ke = 0.5 * e
         peak = max(peak, worst)
         if not np.isfinite(ke):
             return k + 1, NONFINITE, worst, worst_p, ke
         if worst > max_overlap:
             return k + 1, OVERLAP, worst, worst_p, ke
-        if needs_rebuild(pos, nl_ref, vel, dt, skin):
+        if rebuild:
             return k + 1, REBUILD, peak, worst_p, ke
     return n_steps, DONE, peak, worst_p, ke

@@ -128,11 +128,26 @@ def needs_rebuild(pos, ref, vel, dt, skin):
     within the next step (displacement so far plus two steps at its current speed)."""
     half = 0.5 * skin
     for i in range(pos.shape[0]):
-        dx = pos[i, 0] - ref[i, 0]
-        dy = pos[i, 1] - ref[i, 1]
-        dz = pos[i, 2] - ref[i, 2]
-        ahead = 2.0 * dt * np.sqrt(vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
-        lim = half - ahead
-        if lim <= 0.0 or dx * dx + dy * dy + dz * dz > lim * lim:
+        if past_half_skin(pos[i, 0] - ref[i, 0], pos[i, 1] - ref[i, 1], pos[i, 2] - ref[i, 2],
+                          vel[i, 0], vel[i, 1], vel[i, 2], dt, half):
             return True
     return False
+
+
+@njit(cache=True)
+def past_half_skin(dx, dy, dz, vx, vy, vz, dt, half):
+    """One particle's part of :func:`needs_rebuild`: displacement ``d`` since the build and
+    velocity ``v``; True when ``|d| + 2 dt |v| >= half`` (as ``half - 2 dt |v| <= 0`` or
+    ``|d|^2 > (half - 2 dt |v|)^2``).
+
+    Most particles of a dense packing have moved and move far less than that: when
+    ``|d| < half/2`` and ``2 dt |v| < half/2`` (with a 1 % margin, far above rounding) the
+    answer is False without the square root; otherwise the test is evaluated exactly as
+    written, so the decision is the same in every case."""
+    d2 = dx * dx + dy * dy + dz * dz
+    v2 = vx ** 2 + vy ** 2 + vz ** 2
+    quarter = 0.99 * half * half
+    if 4.0 * d2 < quarter and 16.0 * dt * dt * v2 < quarter:
+        return False
+    lim = half - 2.0 * dt * np.sqrt(v2)
+    return lim <= 0.0 or d2 > lim * lim

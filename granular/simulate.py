@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import generate, neighbours, stress
+from . import generate, neighbours, parallel, stress
 from .integrate import (DONE, NONFINITE, OVERLAP, REBUILD, SCHEMES, advance, elastic_energy,
                         evaluate, kinetic_energy)
 from .scene import WALL_LABELS
@@ -127,9 +127,11 @@ class Engine:
     moving walls, ``E - W`` (:meth:`energies`), rising above its running minimum by more
     than ``max_energy_jump`` times the largest kinetic + elastic energy seen so far
     (``max_energy_jump``: the argument, else the scene's ``guard.max_energy_jump``, else
-    :data:`DEFAULT_MAX_ENERGY_JUMP`; ``inf``, or a scene value null, disables it). Gravity is inside E and the
-    walls' work is subtracted, so only the integration can make ``E - W`` grow; damping and
-    friction make it fall. The error carries the last good sample's full state.
+    :data:`DEFAULT_MAX_ENERGY_JUMP`; ``inf``, or a scene value null, disables it). Gravity
+    is inside E and the walls' work is subtracted, so only the integration can make
+    ``E - W`` grow; damping and friction make it fall. The error carries the last good
+    sample's full state (contacts included), and the engine is rewound to it (its Gear
+    derivatives are not: it is not meant to run on).
     """
 
     def __init__(self, scene, particles, walls=None, dt=None, max_energy_jump=None):
@@ -166,6 +168,8 @@ class Engine:
         self.wall_work = np.zeros(1)  # J done by the moving walls on the particles this stage
         self.max_energy_growth = 0.0  # largest (E - W - running min) / energy scale so far
         self._energy = None           # guard bookkeeping, started by the first run()
+        self.failure = None           # time, step and status of the guard's stop, if any
+        self.threads = parallel.threads()  # kernel threads of the last run() (granular.parallel)
         z = lambda: np.zeros((n, 3))   # noqa: E731
         self.acc, self.d3, self.d4, self.d5 = z(), z(), z(), z()
         self.alpha, self.o3, self.o4, self.o5 = z(), z(), z(), z()
@@ -297,6 +301,7 @@ class Engine:
         c = self.scene.contact
         if self._energy is None:
             self._energy_start()
+        self.threads = parallel.threads()   # 1: serial kernels (granular.parallel)
         while self.step < end:
             target = min(end, (self.step // every + 1) * every)
             while self.step < target:
@@ -310,7 +315,7 @@ class Engine:
                     self.w_offset, self.xi_wall, self.wall_force,
                     self.kn_coef, self.kt_coef, self.hertz, c.damping_normal,
                     c.damping_tangential, c.friction, self.scene.guard.max_overlap_fraction,
-                    self.force, self.torque, self.wall_work)
+                    self.force, self.torque, self.wall_work, self.threads)
                 self.step += done
                 self.ke = ke
                 self.max_overlap_seen = max(self.max_overlap_seen, worst)
@@ -394,6 +399,7 @@ class Engine:
 
     def _fail(self, status, worst, p, energy=None):
         t, step = self.time, self.step
+        self.failure = dict(time=t, step=step, status=status)
         if status == NONFINITE:
             bad = ~np.isfinite(np.hstack([self.pos, self.vel, self.omega])).all(axis=1)
             p = int(np.argmax(bad)) if bad.any() else p

@@ -9,6 +9,7 @@ was stopped by the guard or ran out of time, its last good state goes to
 import os
 
 from . import datasets, generate, simulate
+from .parallel import set_threads  # noqa: F401  a rule script's stages.set_threads(snakemake.threads)
 
 # The scene sections each stage depends on (its dataset id hashes exactly these).
 STAGE_SECTIONS = {

@@ -34,14 +34,20 @@ derivatives have rung down after separation). The peak overlap is the maximum of
 Hermite interpolant of (h, h') between the two per-step samples around h' = 0 (error
 O(dt^4)). The transition time is where the slip velocity ``v - w L`` of the sliding phase
 (linear in time: constant forces) reaches zero, extrapolated from the last two sliding
-samples; the final speed is v at the end. Sampling does not change a trajectory (samples
-fall on whole steps), so the run time is measured on an unsampled run of the same steps.
+samples; the final speed is v at the end. A contact that starts part way through a step
+makes an impact's error depend on where: each impact is run with the contact starting at
+PHASES of a step and the largest error is kept. Sampling does not change a trajectory
+(samples fall on whole steps), so the run time is measured on an unsampled run of the same
+steps.
 
-The paper's scene (:func:`compaction_runs`): the compaction stage of the paper from the
+The paper's scene (:func:`compaction_rows`): the compaction stage of the paper from the
 workflow's settled state at several time steps (``dt = interval/n``, so that every run
-samples at the same instants), compared with the finest Gear-5 run: the largest difference
-of sigma_33 (Eq. 1) and of the bottom reaction over the run relative to their largest
-magnitude, and the RMS difference of the final positions relative to the mean radius.
+samples at the same instants), compared with the same scheme's run at REFERENCE_FRACTION
+(self-convergence; the two schemes' references are compared too): the largest difference of
+sigma_33 (Eq. 1) and of the bottom reaction over the run relative to their largest
+magnitude, and the RMS difference of the final positions relative to the mean radius. The
+compaction lasts ``duration`` (0.2 s by default instead of the paper's 1 s) to keep the
+study affordable.
 
 :func:`summarise` fits the observed order (the slope of log error against log dt over the
 asymptotic range ``dt_fraction <= FIT_MAX_FRACTION``) and finds the largest dt_fraction that
@@ -56,7 +62,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import xarray as xr
 
-from .. import generate, simulate, stress
+from .. import generate, simulate
 from ..scene import WALL_LABELS, Scene
 from ..timestep import law_coefficients, time_scales
 
@@ -97,6 +103,20 @@ LABELS = {
 """Short symbols of the quantities in the figure (restitution, contact time, peak overlap,
 rebound speed, transition time, rolling speed, sigma_33 of Eq. 1, bottom reaction, final
 positions)."""
+OBSERVED_ORDERS = {
+    ("hooke", "restitution", "gear5"): 2.0, ("hooke", "contact_time", "gear5"): 3.2,
+    ("hooke", "restitution", "verlet"): 1.0, ("hooke", "contact_time", "verlet"): 1.0,
+    ("hertz", "contact_time", "gear5"): 2.5, ("hertz", "peak_overlap", "gear5"): 2.5,
+    ("hertz", "rebound_speed", "gear5"): 2.5, ("hertz", "contact_time", "verlet"): 2.0,
+    ("hertz", "peak_overlap", "verlet"): 2.0, ("hertz", "rebound_speed", "verlet"): 2.5,
+}
+"""The orders the study observes (results/studies/error_vs_runtime.md), which the tests
+check on a few time steps. Gear-5 is not of 5th order here: the dashpot force jumps at
+contact onset (Hooke, order 2 in e) and the Hertz force h^1.5 is not smooth at h = 0 (order
+2.5); Verlet's damping with half-step velocities makes it first order on the damped impact
+(Danby et al. 2013). The sliding case is exact for both (constant forces while sliding; the
+angular momentum about the contact point, which fixes v_f, is conserved by both schemes)."""
+
 CRITICAL = ("restitution", "contact_time", "sigma33")
 """The quantities the recommended time step must keep within TARGET (issue 5)."""
 

@@ -9,6 +9,9 @@ rule spheres:
     params:
         spacing=ANALYSIS["spheres"]["spacing"],
         radius=ANALYSIS["spheres"]["radius"],
+    resources:
+        mem_mb=job_resource("spheres", "mem_mb"),
+        runtime=job_resource("spheres", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/spheres.log",
     benchmark:
@@ -24,6 +27,9 @@ rule field:
         f"{RESULTS}/{{scene}}/field.nc",
     params:
         spacing=ANALYSIS["field"]["spacing"],
+    resources:
+        mem_mb=job_resource("field", "mem_mb"),
+        runtime=job_resource("field", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/field.log",
     benchmark:

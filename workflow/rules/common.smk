@@ -92,3 +92,21 @@ def all_targets():
         out += [f"{RESULTS}/tables/stress_tensors.{e}" for e in ("csv", "md")]
     out.append(f"{RESULTS}/catalog.csv")
     return out
+
+
+# Cluster resources (workflow/profiles/slurm, README "Running on a SLURM cluster"): threads,
+# mem_mb and runtime (minutes) of a job from its scene, granular.resources.job_resources;
+# a retried job (`attempt` > 1) asks for more time and memory.
+from granular.resources import job_resources
+
+
+def job_threads(stage):
+    """`threads:` of a job of `stage` on the scene of its wildcards."""
+    return lambda wildcards: job_resources(SCENES[wildcards.scene], stage)["threads"]
+
+
+def job_resource(stage, key):
+    """A `resources:` entry (`mem_mb` or `runtime`) of a job of `stage` on its scene."""
+    def value(wildcards, attempt):
+        return job_resources(SCENES[wildcards.scene], stage, attempt)[key]
+    return value

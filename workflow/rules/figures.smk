@@ -7,6 +7,9 @@ rule fig_settling:
     output:
         report(f"{RESULTS}/{{scene}}/figures/fig2_settling.png",
                caption="../report/fig2.rst", category="{scene}"),
+    resources:
+        mem_mb=job_resource("figures", "mem_mb"),
+        runtime=job_resource("figures", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/fig2.log",
     benchmark:
@@ -23,6 +26,9 @@ rule fig_assembly:
     output:
         report(f"{RESULTS}/{{scene}}/figures/fig3-6_assembly.png",
                caption="../report/fig3.rst", category="{scene}"),
+    resources:
+        mem_mb=job_resource("figures", "mem_mb"),
+        runtime=job_resource("figures", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/fig3.log",
     benchmark:
@@ -39,6 +45,9 @@ rule fig_reactions:
     output:
         report(f"{RESULTS}/{{scene}}/figures/fig4-7_reactions.png",
                caption="../report/fig4.rst", category="{scene}"),
+    resources:
+        mem_mb=job_resource("figures", "mem_mb"),
+        runtime=job_resource("figures", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/fig4.log",
     benchmark:
@@ -55,6 +64,9 @@ rule fig_stresses:
     output:
         report(f"{RESULTS}/{{scene}}/figures/fig5-8_stresses.png",
                caption="../report/fig5.rst", category="{scene}"),
+    resources:
+        mem_mb=job_resource("figures", "mem_mb"),
+        runtime=job_resource("figures", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/fig5.log",
     benchmark:
@@ -71,6 +83,9 @@ rule fig_sigma33:
     output:
         report(f"{RESULTS}/{{scene}}/figures/fig9_sigma33.png",
                caption="../report/fig9.rst", category="{scene}"),
+    resources:
+        mem_mb=job_resource("figures", "mem_mb"),
+        runtime=job_resource("figures", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/fig9.log",
     benchmark:
@@ -87,6 +102,9 @@ rule fig_sigma1:
     output:
         report(f"{RESULTS}/{{scene}}/figures/fig10_sigma1.png",
                caption="../report/fig10.rst", category="{scene}"),
+    resources:
+        mem_mb=job_resource("figures", "mem_mb"),
+        runtime=job_resource("figures", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/fig10.log",
     benchmark:

@@ -8,6 +8,9 @@ rule vtp:
     output:
         settled=f"{RESULTS}/{{scene}}/settled.vtp",
         final=f"{RESULTS}/{{scene}}/final.vtp",
+    resources:
+        mem_mb=job_resource("vtp", "mem_mb"),
+        runtime=job_resource("vtp", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/vtp.log",
     benchmark:

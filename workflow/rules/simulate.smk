@@ -7,6 +7,10 @@ rule generate:
     params:
         scene=stage_params("generate"),
         name=scene_name,
+    threads: job_threads("generate")
+    resources:
+        mem_mb=job_resource("generate", "mem_mb"),
+        runtime=job_resource("generate", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/generate.log",
     benchmark:
@@ -23,6 +27,10 @@ rule settle:
     params:
         scene=stage_params("settle"),
         name=scene_name,
+    threads: job_threads("settle")
+    resources:
+        mem_mb=job_resource("settle", "mem_mb"),
+        runtime=job_resource("settle", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/settle.log",
     benchmark:
@@ -39,6 +47,10 @@ rule compact:
     params:
         scene=stage_params("compact"),
         name=scene_name,
+    threads: job_threads("compact")
+    resources:
+        mem_mb=job_resource("compact", "mem_mb"),
+        runtime=job_resource("compact", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/compact.log",
     benchmark:

@@ -1,0 +1,238 @@
+"""Throughput and memory of the DEM step against N: the paper's material in a box scaled with N.
+
+    python benchmarks/scaling.py [--counts 2000 8000 32000 128000 512000] [--threads 1 2]
+                                 [--friction 0 0.3] [--particle-steps 2e7] [--steps S]
+
+For every friction, particle count and thread count, runs Gear-5 at dt = 1e-4 s from a
+settled state and prints one JSON line per case:
+``{"case", "N", "copies", "threads", "numba_threads", "steps", "dt", "seconds",
+"particle_steps_per_s", "peak_bytes_per_particle", "rebuilds"}``.
+
+The settled state. Settling N = 512 000 particles from a generation column would take hours,
+so the state is built cheaply from the paper's settled packing (N = 1980 in the 0.7 x 0.6 m
+box: ``results/paper_mu{mu}/settled.nc`` when the workflow has made it, else settled here
+once, about a minute): ``nx x ny`` copies of it side by side in x and y, each shifted by a
+whole box width (copy (a, b) by ``(a L_x, b L_y, 0)``), inside one box whose x and y walls
+are moved out to ``nx L_x`` and ``ny L_y``. Every copy keeps its velocities, angular
+velocities and the tangential displacements of its contacts (pair contacts with the
+particle indices of the copy; wall contacts only where that wall is still a wall, i.e. on
+the outside of the tiled box). Where two copies meet, the particles that leaned on the old
+wall now lean on the particles of the next copy (overlaps of the order of a wall overlap),
+so the tiled packing is dense and contact-rich like a settled one and stays near rest: a
+stand-in for a settled state of ``1980 nx ny`` particles, not a settled state itself. The
+copies are ``nx = ny`` = 1, 2, 4, 8, 16 for the counts 2 000 ... 512 000 (N = 1980, 7920,
+31 680, 126 720, 506 880: the nearest square number of copies).
+
+Timing. Each case runs in a fresh process: the kernels come from numba's cache (warmed on a
+tiny scene first), the engine is built on the tiled state, runs 20 warm-up steps, then
+``steps`` steps are timed by the wall clock (by default ``--particle-steps / N`` steps, at
+least 40; ``--steps`` fixes the count for every case). Threads: ``granular.stages.set_threads``
+with the case's count (1 runs the serial kernels).
+
+Memory. ``peak_bytes_per_particle`` is the peak resident set size of the case's process
+(``resource.getrusage(RUSAGE_SELF).ru_maxrss``) at the end of the run minus the resident set
+size just before the tiled state was built (after imports and kernel loading), over N: the
+tiled input state, the engine (state, Gear derivatives, neighbour list, contact history,
+last-good copies, per-thread accumulators) and every temporary of the run, list rebuilds
+included. Small N is dominated by allocator granularity (the number is an upper bound there).
+"""
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+DT = 1e-4
+WARMUP_STEPS = 20
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+COPIES = {2000: 1, 8000: 2, 32000: 4, 128000: 8, 512000: 16}
+
+
+def _scene(mu):
+    from granular.scene import Scene
+    return Scene.from_mapping({"contact": {"friction": mu},
+                               "integrator": {"scheme": "gear5", "dt": DT}})
+
+
+def source_state(mu, folder, cache_dir):
+    """The paper's settled state for friction ``mu`` as a state dict: from the workflow's
+    ``settled.nc`` if present, else settled here once and kept in ``cache_dir``."""
+    from granular import datasets, simulate
+    path = os.path.join(folder, f"paper_mu{mu:g}", "settled.nc")
+    if not os.path.exists(path):
+        path = os.path.join(cache_dir, f"settled_mu{mu:g}.nc")
+        if not os.path.exists(path):
+            from granular.scene import Scene
+            result = simulate.settle(Scene.from_mapping({"contact": {"friction": mu}}))
+            datasets.write(datasets.settle_dataset(result), path, "settle", {"mu": mu},
+                           title="benchmarks/scaling.py: settled paper scene")
+    return datasets.state_from_dataset(datasets.open_dataset(path, "settle"))
+
+
+def tile(state, nx, ny):
+    """``nx x ny`` mirrored copies of a settled state side by side in x and y (see the module
+    docstring): a state dict with positions, velocities, radii, masses, the walls of the
+    enlarged box and the contacts' tangential displacements."""
+    from granular.scene import WALL_LABELS
+    labels = list(state["wall_labels"])
+    wpos = dict(zip(labels, np.asarray(state["wall_position"], dtype=float)))
+    lo = np.array([wpos["x_min"], wpos["y_min"], 0.0])
+    size = np.array([wpos["x_max"] - wpos["x_min"], wpos["y_max"] - wpos["y_min"], 0.0])
+    n0 = len(state["radius"])
+    first, second = state["contact_first"], state["contact_second"]
+    xi = state["tangential_displacement"]
+    pair = second >= 0
+    parts = {k: [] for k in ("position", "velocity", "angular_velocity", "radius", "mass",
+                             "contact_first", "contact_second", "tangential_displacement")}
+    for c, (a, b) in enumerate((a, b) for a in range(nx) for b in range(ny)):
+        # copy (a, b) is mirrored in x when a is odd and in y when b is odd, then shifted
+        flip = np.array([a % 2 == 1, b % 2 == 1, False])
+        sign = np.where(flip, -1.0, 1.0)
+        local = state["position"] - lo
+        local = np.where(flip, size - local, local)
+        parts["position"].append(lo + local + np.array([a, b, 0]) * size)
+        parts["velocity"].append(state["velocity"] * sign)
+        # angular velocity is a pseudovector: a mirror in x flips its y and z components
+        parts["angular_velocity"].append(state["angular_velocity"] * sign * np.prod(sign))
+        parts["radius"].append(state["radius"])
+        parts["mass"].append(state["mass"])
+        # wall contacts survive on the outer walls only; a mirror swaps min and max
+        label = {}
+        for lb in WALL_LABELS:
+            axis = "xyz".index(lb[0])
+            physical = lb
+            if flip[axis]:
+                physical = lb[0] + ("_max" if lb.endswith("min") else "_min")
+            index = (a, b, 0)[axis]
+            last = (nx - 1, ny - 1, 0)[axis]
+            outer = (axis == 2 or (physical.endswith("min") and index == 0)
+                     or (physical.endswith("max") and index == last))
+            label[-1 - WALL_LABELS.index(lb)] = (-1 - WALL_LABELS.index(physical)) if outer else None
+        new_second = np.array([s + c * n0 if s >= 0 else (label[s] if label[s] is not None else 0)
+                               for s in second], dtype=np.int64)
+        keep = pair | np.array([s < 0 and label[s] is not None for s in second], dtype=bool)
+        parts["contact_first"].append(first[keep] + c * n0)
+        parts["contact_second"].append(new_second[keep])
+        parts["tangential_displacement"].append(xi[keep] * sign)
+    out = {k: np.concatenate(v) for k, v in parts.items()}
+    wpos["x_max"] = wpos["x_min"] + nx * size[0]
+    wpos["y_max"] = wpos["y_min"] + ny * size[1]
+    out["wall_labels"] = labels
+    out["wall_position"] = np.array([wpos[lb] for lb in labels])
+    out["wall_velocity"] = np.zeros((len(labels), 3))
+    out["time"] = 0.0
+    return out
+
+
+def _rss_bytes():
+    with open("/proc/self/statm") as fh:
+        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def _warm_kernels(mu):
+    """Load (or compile, on a cold cache) the kernels on a tiny explicit scene."""
+    from granular import simulate
+    from granular.scene import Scene
+    pos = [[0.1 * i, 0.0, 0.05 + 0.001 * i] for i in range(4)]
+    scene = Scene.from_mapping({"particles": {"explicit": {"position": pos, "radius": 0.052,
+                                                          "overlap_tolerance": 0.1}},
+                                "box": {"lower": [-1, -1, 0], "upper": [1, 1, None],
+                                        "walls": ["z_min"]},
+                                "contact": {"friction": mu},
+                                "integrator": {"scheme": "gear5", "dt": DT}})
+    from granular import generate
+    eng = simulate.Engine(scene, generate.particles(scene))
+    eng.run(5 * DT, 1.0)
+
+
+def run_case(mu, copies, threads, steps, source_file):
+    """One case in this process; returns its JSON-able result."""
+    import numba
+
+    from granular import simulate, stages
+    stages.set_threads(threads)
+    _warm_kernels(mu)
+    with np.load(source_file, allow_pickle=False) as f:
+        source = {k: f[k] for k in f.files}
+    source["wall_labels"] = [str(s) for s in source["wall_labels"]]
+    base = _rss_bytes()
+    state = tile(source, copies, copies)
+    scene = _scene(mu)
+    eng = simulate.Engine(scene, state, simulate.walls_of_state(state))
+    del state
+    n = eng.n
+    if steps is None:
+        steps = max(40, int(round(args_particle_steps / n)))
+    eng.run(WARMUP_STEPS * DT, 1.0)
+    reb0 = eng.n_rebuilds
+    t0 = time.perf_counter()
+    eng.run(steps * DT, 1.0)
+    seconds = time.perf_counter() - t0
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    return {"case": f"gear5-mu{mu:g}", "N": n, "copies": copies * copies,
+            "threads": eng.threads, "numba_threads": numba.get_num_threads(),
+            "steps": steps, "dt": DT, "seconds": round(seconds, 4),
+            "particle_steps_per_s": round(n * steps / seconds),
+            "peak_bytes_per_particle": round((peak - base) / n),
+            "rebuilds": eng.n_rebuilds - reb0}
+
+
+args_particle_steps = 2e7
+
+
+def main():
+    global args_particle_steps
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--counts", type=int, nargs="+", default=sorted(COPIES),
+                    help=f"target particle counts, of {sorted(COPIES)}")
+    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--friction", type=float, nargs="+", default=[0.0, 0.3])
+    ap.add_argument("--particle-steps", type=float, default=2e7,
+                    help="timed steps per case are this over N (at least 40)")
+    ap.add_argument("--steps", type=int, default=None, help="timed steps of every case")
+    ap.add_argument("--settled-dir", default=os.path.join(ROOT, "results"))
+    ap.add_argument("--case", nargs=4, metavar=("MU", "COPIES", "THREADS", "SOURCE"),
+                    help=argparse.SUPPRESS)   # one case, in a child process
+    args = ap.parse_args()
+    args_particle_steps = args.particle_steps
+    if args.case:
+        mu, copies, threads, source = args.case
+        print(json.dumps(run_case(float(mu), int(copies), int(threads), args.steps, source)),
+              flush=True)
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        for mu in args.friction:
+            state = source_state(mu, args.settled_dir, tmp)
+            source = os.path.join(tmp, f"source_mu{mu:g}.npz")
+            np.savez(source, **{k: (np.array(v, dtype=str) if k == "wall_labels" else v)
+                                for k, v in state.items()
+                                if k in ("position", "velocity", "angular_velocity", "radius",
+                                         "mass", "contact_first", "contact_second",
+                                         "tangential_displacement", "wall_labels",
+                                         "wall_position")})
+            for count in args.counts:
+                for threads in args.threads:
+                    cmd = [sys.executable, os.path.abspath(__file__), "--case", str(mu),
+                           str(COPIES[count]), str(threads), source,
+                           "--particle-steps", str(args.particle_steps)]
+                    if args.steps is not None:
+                        cmd += ["--steps", str(args.steps)]
+                    res = subprocess.run(cmd, capture_output=True, text=True)
+                    if res.returncode != 0:
+                        print(json.dumps({"case": f"gear5-mu{mu:g}", "copies": COPIES[count] ** 2,
+                                          "threads": threads,
+                                          "error": res.stderr.strip().splitlines()[-1:]}),
+                              flush=True)
+                        continue
+                    print(res.stdout.strip().splitlines()[-1], flush=True)
+
+
+if __name__ == "__main__":
+    main()

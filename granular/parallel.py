@@ -1,0 +1,104 @@
+"""How many threads the DEM kernels use, and the fixed blocks that make parallel runs deterministic.
+
+The thread count is, in this order of precedence:
+
+1. the last :func:`set_threads` call (a workflow rule script passes its Snakemake
+   ``threads``: ``granular.stages.set_threads(snakemake.threads)``);
+2. the environment variable ``GRANULAR_THREADS``;
+3. the environment variable ``NUMBA_NUM_THREADS`` when it is set explicitly;
+4. otherwise 1.
+
+One thread runs the serial kernels: the default (tests, CI, a plain ``granular run``) is the
+serial path, bit for bit the same as before the parallel kernels existed. More threads run
+the ``prange`` kernels of :mod:`granular.contact` and :mod:`granular.integrate`. Those are
+deterministic: the work is cut into one block per thread, fixed by the thread count and the
+neighbour list (not by the scheduler); each block sums its contact forces into its own
+accumulator ("each thread has its own force array": a half neighbour list scatters into j),
+and the accumulators, like the kinetic energy's partial sums, are added in block order. So a
+run with ``t`` threads gives the same bits every time, and differs from the serial run only
+by the order of floating-point summation (about 1e-16 relative per step; a long chaotic run
+then drifts apart, as any change of summation order makes it do).
+
+The count is capped at numba's pool size (``numba.config.NUMBA_NUM_THREADS``, the number of
+cores unless ``NUMBA_NUM_THREADS`` says otherwise).
+"""
+
+import logging
+import os
+
+import numpy as np
+from numba import njit
+
+log = logging.getLogger("granular")
+
+_requested = None
+
+
+def set_threads(n):
+    """Use ``n`` threads (an int >= 1) in the kernels from now on; ``None`` goes back to the
+    environment's choice. Returns the count in effect (capped at numba's pool size)."""
+    global _requested
+    if n is not None:
+        n = int(n)
+        if n < 1:
+            raise ValueError(f"thread count {n} is not allowed: it must be an integer >= 1")
+    _requested = n
+    return threads()
+
+
+def _from_environment():
+    for var in ("GRANULAR_THREADS", "NUMBA_NUM_THREADS"):
+        value = os.environ.get(var, "").strip()
+        if value:
+            try:
+                n = int(value)
+            except ValueError:
+                raise ValueError(f"environment variable {var} = {value!r} is not allowed: "
+                                 f"it must be an integer >= 1") from None
+            if n < 1:
+                raise ValueError(f"environment variable {var} = {value!r} is not allowed: "
+                                 f"it must be an integer >= 1")
+            return n
+    return 1
+
+
+def threads():
+    """The thread count the kernels use now (see the module docstring). When it is above 1,
+    numba's thread count is set to it, so the ``prange`` loops run that many threads."""
+    import numba
+    n = _requested if _requested is not None else _from_environment()
+    pool = numba.config.NUMBA_NUM_THREADS
+    if n > pool:
+        log.warning("%d threads requested, numba's pool has %d (NUMBA_NUM_THREADS): using %d",
+                    n, pool, pool)
+        n = pool
+    if n > 1 and numba.get_num_threads() != n:
+        numba.set_num_threads(n)
+    return n
+
+
+@njit(cache=True)
+def row_blocks(nl_start, n_walls, n_blocks):
+    """Boundaries (n_blocks + 1,) of contiguous row blocks of a neighbour list with about
+    the same work each: row i costs its pairs plus ``n_walls`` wall checks plus one."""
+    n = nl_start.shape[0] - 1
+    out = np.empty(n_blocks + 1, dtype=np.int64)
+    total = nl_start[n] + (n_walls + 1) * n
+    out[0] = 0
+    i = 0
+    for b in range(1, n_blocks):
+        goal = total * b // n_blocks
+        while i < n and nl_start[i] + (n_walls + 1) * i < goal:
+            i += 1
+        out[b] = i
+    out[n_blocks] = n
+    return out
+
+
+@njit(cache=True)
+def even_blocks(n, n_blocks):
+    """Boundaries (n_blocks + 1,) of ``n_blocks`` contiguous blocks of ``range(n)``."""
+    out = np.empty(n_blocks + 1, dtype=np.int64)
+    for b in range(n_blocks + 1):
+        out[b] = b * n // n_blocks
+    return out
