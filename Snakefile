@@ -16,6 +16,7 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/simulate.smk"
 include: "workflow/rules/analyse.smk"
 include: "workflow/rules/figures.smk"
+include: "workflow/rules/studies.smk"
 include: "workflow/rules/outputs.smk"
 
 
@@ -30,3 +31,4 @@ localrules:
 rule all:
     input:
         all_targets(),
+        study_targets(),

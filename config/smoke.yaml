@@ -50,3 +50,10 @@ run_sweeps: [smoke]
 analysis:
   spheres: {state: settled, spacing: 0.1, radius: 0.1}
   field: {spacing: 0.05}
+
+# the studies, shortened
+studies:
+  analytic: {repeat: 1}
+  compaction: {duration: 0.05}
+  stability: {duration: 0.1}
+  deep_column: {enabled: false}

@@ -97,6 +97,30 @@ def _tangential(kt_coef, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz,
 
 
 @njit(cache=True)
+def count_contacts(pos, radius, nl_start, nl_j, w_normal, w_offset):
+    """Number of the contacts the kernels record at this state (pairs of the list in touch,
+    then particle-wall contacts): the size of the record arrays. The tests are the kernels'
+    own, negated as they are written there (a NaN distance counts, as it is recorded)."""
+    n = pos.shape[0]
+    m = 0
+    for i in range(n):
+        for k in range(nl_start[i], nl_start[i + 1]):
+            j = nl_j[k]
+            dx = pos[i, 0] - pos[j, 0]
+            dy = pos[i, 1] - pos[j, 1]
+            dz = pos[i, 2] - pos[j, 2]
+            rsum = radius[i] + radius[j]
+            if not dx * dx + dy * dy + dz * dz >= rsum * rsum:
+                m += 1
+        for w in range(w_offset.shape[0]):
+            dist = (pos[i, 0] * w_normal[w, 0] + pos[i, 1] * w_normal[w, 1]
+                    + pos[i, 2] * w_normal[w, 2] - w_offset[w])
+            if not radius[i] - dist <= 0.0:
+                m += 1
+    return m
+
+
+@njit(cache=True)
 def forces_frictional(pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
                       w_normal, w_offset, w_vel, xi_wall,
                       kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt,
@@ -389,34 +413,36 @@ def frictionless_rows(i0, i1, pos, vel, radius, mass, nl_start, nl_j,
 def forces_blocks(frictional, blocks, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
                   w_normal, w_offset, w_vel, xi_wall,
                   kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt, update_history,
-                  acc_force, acc_torque, wall_force, acc_wall, worst, worst_p):
+                  force, torque, wall_force, acc_force, acc_torque, acc_wall, worst, worst_p):
     """The contact forces of the row blocks ``blocks[b]:blocks[b+1]``, the blocks in parallel.
 
     Race-free scatter: a row adds its pairs' forces to i and to j > i, so two blocks may add
-    to the same particle; each block therefore has its own accumulators ``acc_force[b]``,
-    ``acc_torque[b]`` (N, 3; ``acc_torque`` may be (B, 0, 3) when frictionless) and
-    ``acc_wall[b]`` (W, 3), which it zeroes from its first row on (it touches no particle
-    before it). Each block's largest overlap ratio and its particle go to ``worst[b]``,
-    ``worst_p[b]``. Then, in block order: ``wall_force`` (W, 3) is set to the sum of the
-    ``acc_wall``; the particles' sums are left to :func:`add_blocks`, which the corrector
-    calls per particle. The history is advanced as in the serial kernels (each pair and wall
-    contact belongs to one row, so to one block). Returns ``(max_overlap_ratio, particle)``
-    as the serial kernels do.
+    to the same particle; each block therefore has its own accumulators: block 0 ``force``,
+    ``torque`` (N, 3) and ``wall_force`` (W, 3) themselves, block b > 0 ``acc_force[b-1]``,
+    ``acc_torque[b-1]`` (``acc_torque`` may be (B-1, 0, 3) when frictionless) and
+    ``acc_wall[b-1]``. A block zeroes its accumulators from its first row on (it touches no
+    particle before it). Each block's largest overlap ratio and its particle go to
+    ``worst[b]``, ``worst_p[b]``. Then, in block order, the other blocks' wall forces are
+    added to ``wall_force``; the particles' sums are left to :func:`add_blocks`, which the
+    corrector calls per particle. The history is advanced as in the serial kernels (each
+    pair and wall contact belongs to one row, so to one block). Returns
+    ``(max_overlap_ratio, particle)`` as the serial kernels do.
     """
     nb = blocks.shape[0] - 1
     no_int = np.zeros(0, dtype=np.int64)    # no contact records in parallel
     no_vec = np.zeros((0, 3))
     for b in prange(nb):
         i0 = blocks[b]
-        f = acc_force[b]
-        t = acc_torque[b]
-        wf = acc_wall[b]
+        f = force if b == 0 else acc_force[b - 1]
+        t = torque if b == 0 else acc_torque[b - 1]
+        wf = wall_force if b == 0 else acc_wall[b - 1]
         for i in range(i0, f.shape[0]):
             for d in range(3):
                 f[i, d] = 0.0
-        for i in range(i0, t.shape[0]):
-            for d in range(3):
-                t[i, d] = 0.0
+        if frictional:
+            for i in range(i0, t.shape[0]):
+                for d in range(3):
+                    t[i, d] = 0.0
         for w in range(wf.shape[0]):
             for d in range(3):
                 wf[w, d] = 0.0
@@ -433,9 +459,9 @@ def forces_blocks(frictional, blocks, pos, vel, omega, radius, mass, nl_start, n
         worst_p[b] = r[2]
     for w in range(wall_force.shape[0]):
         for d in range(3):
-            s = acc_wall[0, w, d]
+            s = wall_force[w, d]
             for b in range(1, nb):
-                s += acc_wall[b, w, d]
+                s += acc_wall[b - 1, w, d]
             wall_force[w, d] = s
     best = 0.0
     best_p = -1
@@ -448,13 +474,14 @@ def forces_blocks(frictional, blocks, pos, vel, omega, radius, mass, nl_start, n
 
 @njit(cache=True)
 def add_blocks(i0, i1, blocks, acc, out):
-    """``out[i] = sum_b acc[b, i]`` for ``i0 <= i < i1``, over the blocks that reach i (those
-    starting at or before i, see :func:`forces_blocks`), in block order."""
+    """``out[i] += acc[b-1, i]`` for ``i0 <= i < i1`` and the blocks b > 0 that reach i (those
+    starting at or before i, see :func:`forces_blocks`), in block order: block 0's part is
+    already in ``out``."""
     nb = blocks.shape[0] - 1
     for i in range(i0, i1):
         for d in range(3):
-            s = acc[0, i, d]
+            s = out[i, d]
             for b in range(1, nb):
                 if blocks[b] <= i:
-                    s += acc[b, i, d]
+                    s += acc[b - 1, i, d]
             out[i, d] = s

@@ -320,9 +320,10 @@ def advance(n_steps, scheme, frictional, dt, step0,
     if parallel:   # one block per thread, fixed by the list and the count: deterministic
         rows = row_blocks(nl_start, w_offset.shape[0], n_threads)
         parts = even_blocks(n, n_threads)
-        acc_force = np.empty((n_threads, n, 3))          # each thread has its own forces
-        acc_torque = np.empty((n_threads, n if frictional else 0, 3))
-        acc_wall = np.empty((n_threads, w_offset.shape[0], 3))
+        # each thread has its own forces (the first thread: force, torque, wall_force)
+        acc_force = np.empty((n_threads - 1, n, 3))
+        acc_torque = np.empty((n_threads - 1, n if frictional else 0, 3))
+        acc_wall = np.empty((n_threads - 1, w_offset.shape[0], 3))
         worst_b = np.empty(n_threads)
         worst_pb = np.empty(n_threads, dtype=np.int64)
         e_b = np.empty(n_threads)
@@ -342,7 +343,7 @@ def advance(n_steps, scheme, frictional, dt, step0,
                 frictional, rows, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
                 w_normal, w_offset, w_vel, xi_wall,
                 kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, dt, True,
-                acc_force, acc_torque, wall_force, acc_wall, worst_b, worst_pb)
+                force, torque, wall_force, acc_force, acc_torque, acc_wall, worst_b, worst_pb)
         else:
             _predict_rows(0, n, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
                           omega, alpha, o3, o4, o5)

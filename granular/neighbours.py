@@ -19,8 +19,11 @@ _MIN_CELLS = 4096
 
 
 @njit(cache=True)
-def build(pos, radius, skin):
-    """Build the Verlet list. Returns ``(nl_start (N+1,) int64, nl_j (P,) int64)``."""
+def build(pos, radius, skin, capacity=0):
+    """Build the Verlet list. Returns ``(nl_start (N+1,) int64, nl_j (P,) int64)``.
+
+    ``capacity`` is the number of pairs to make room for at first (the list grows past it
+    when needed; 0: 8 per particle): a rebuild passes a little more than its previous size."""
     n = pos.shape[0]
     nl_start = np.zeros(n + 1, dtype=np.int64)
     if n < 2:
@@ -59,7 +62,7 @@ def build(pos, radius, skin):
         c = (cid[i, 0] * dims[1] + cid[i, 1]) * dims[2] + cid[i, 2]
         nxt[i] = head[c]
         head[c] = i
-    cap = 8 * n + 16
+    cap = capacity if capacity > 0 else 8 * n + 16
     nl_j = np.empty(cap, dtype=np.int64)
     row = np.empty(n, dtype=np.int64)
     m = 0

@@ -19,8 +19,9 @@ run with ``t`` threads gives the same bits every time, and differs from the seri
 by the order of floating-point summation (about 1e-16 relative per step; a long chaotic run
 then drifts apart, as any change of summation order makes it do).
 
-The count is capped at numba's pool size (``numba.config.NUMBA_NUM_THREADS``, the number of
-cores unless ``NUMBA_NUM_THREADS`` says otherwise).
+The count is the number of blocks, so a given setting gives the same bits on any machine;
+numba runs at most its pool size of threads (``numba.config.NUMBA_NUM_THREADS``, the number
+of cores unless ``NUMBA_NUM_THREADS`` says otherwise) and queues any further blocks.
 """
 
 import logging
@@ -36,7 +37,7 @@ _requested = None
 
 def set_threads(n):
     """Use ``n`` threads (an int >= 1) in the kernels from now on; ``None`` goes back to the
-    environment's choice. Returns the count in effect (capped at numba's pool size)."""
+    environment's choice. Returns the count in effect."""
     global _requested
     if n is not None:
         n = int(n)
@@ -63,17 +64,17 @@ def _from_environment():
 
 
 def threads():
-    """The thread count the kernels use now (see the module docstring). When it is above 1,
-    numba's thread count is set to it, so the ``prange`` loops run that many threads."""
+    """The thread count the kernels use now (see the module docstring): the number of blocks
+    the parallel kernels cut the work into, which alone sets their result. When it is above 1,
+    numba runs that many threads (at most its pool: more blocks than threads just queue)."""
     import numba
     n = _requested if _requested is not None else _from_environment()
-    pool = numba.config.NUMBA_NUM_THREADS
-    if n > pool:
-        log.warning("%d threads requested, numba's pool has %d (NUMBA_NUM_THREADS): using %d",
-                    n, pool, pool)
-        n = pool
-    if n > 1 and numba.get_num_threads() != n:
-        numba.set_num_threads(n)
+    if n > 1:
+        run = min(n, numba.config.NUMBA_NUM_THREADS)
+        if run < n:
+            log.debug("%d threads requested, numba's pool has %d (NUMBA_NUM_THREADS)", n, run)
+        if numba.get_num_threads() != run:
+            numba.set_num_threads(run)
     return n
 
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import generate, neighbours, parallel, stress
+from .contact import count_contacts
 from .integrate import (DONE, NONFINITE, OVERLAP, REBUILD, SCHEMES, advance, elastic_energy,
                         evaluate, kinetic_energy)
 from .scene import WALL_LABELS
@@ -202,7 +203,8 @@ class Engine:
         self._wall_labels_of_xi = list(walls.labels)
 
     def _rebuild(self):
-        start, nbr = neighbours.build(self.pos, self.radius, self.skin)
+        start, nbr = neighbours.build(self.pos, self.radius, self.skin,
+                                      len(self.nl_j) + len(self.nl_j) // 8 + 64)
         if self.frictional:
             self.xi_pair = neighbours.carry_history(self.nl_start, self.nl_j, self.xi_pair,
                                                     start, nbr)
@@ -240,7 +242,8 @@ class Engine:
             a[:] = 0.0
 
     def _evaluate(self, record=False):
-        n_cap = len(self.nl_j) + self.n * len(self.walls.labels) if record else 0
+        n_cap = (count_contacts(self.pos, self.radius, self.nl_start, self.nl_j, self.w_normal,
+                                self.w_offset) if record else 0)   # records sized exactly
         rec = (np.zeros(n_cap, dtype=np.int64), np.zeros(n_cap, dtype=np.int64),
                np.zeros((n_cap, 3)), np.zeros((n_cap, 3)), np.zeros((n_cap, 3)))
         n_rec, worst, p = evaluate(
@@ -370,10 +373,17 @@ class Engine:
         g["minimum"] = min(g["minimum"], e["balance"])
 
     def _keep_good(self):
-        """Remember the current (checked) state, with the contact history, as the last good one."""
+        """Remember the current (checked) state, with the contact history, as the last good one.
+
+        The history is kept sparse: only its nonzero entries (most list pairs and wall slots
+        are not in contact, their history is zero), with the list it belongs to (the arrays
+        themselves: a rebuild replaces them, nothing changes them in place)."""
         self.last_good = self.state()
-        self._good_history = (self.step, self.xi_pair.copy(), self.xi_wall.copy(),
-                              self.nl_start, self.nl_j, self.nl_ref.copy())
+        pairs = np.flatnonzero(self.xi_pair.any(axis=1))
+        xi_wall = self.xi_wall.reshape(-1, 3)
+        walls = np.flatnonzero(xi_wall.any(axis=1))
+        self._good_history = (self.step, pairs, self.xi_pair[pairs], walls, xi_wall[walls],
+                              self.nl_start, self.nl_j, self.nl_ref)
 
     def _rewind_to_last_good(self):
         """Put the engine back at its last good sample and return that state with its
@@ -385,9 +395,12 @@ class Engine:
         self.pos[:], self.vel[:], self.omega[:] = (good["position"], good["velocity"],
                                                    good["angular_velocity"])
         self.w_offset[:] = self.w_offset0 + self.w_speed * self.time
-        step, xi_pair, xi_wall, start, nbr, ref = self._good_history
+        step, pairs, xi_pairs, walls, xi_walls, start, nbr, ref = self._good_history
         if step == self.step:
-            self.xi_pair, self.xi_wall = xi_pair.copy(), xi_wall.copy()
+            self.xi_pair = np.zeros((len(nbr) if self.frictional else 0, 3))
+            self.xi_pair[pairs] = xi_pairs
+            self.xi_wall = np.zeros_like(self.xi_wall)
+            self.xi_wall.reshape(-1, 3)[walls] = xi_walls
             self.nl_start, self.nl_j, self.nl_ref = start, nbr, ref.copy()
         else:   # the history went with a state set from outside (a resumed checkpoint)
             self.xi_pair[:], self.xi_wall[:] = 0.0, 0.0

@@ -172,7 +172,9 @@ def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
                 "fig_stresses": n_scenes, "fig_sigma33": n_scenes, "fig_sigma1": n_scenes,
                 "vtp": n_scenes, "sweep_summary": len(base["run_sweeps"]),
                 "sweep_figures": len(base["run_sweeps"]), "paper_reference": 1,
-                "stress_table": 1, "catalog": 1, "all": 1}
+                "stress_table": 1, "catalog": 1, "all": 1,
+                "study_analytic": 1, "study_compaction": 1, "study_error_vs_runtime": 1,
+                "study_stability_cases": 1, "study_deep_column": 1, "study_stability": 1}
     assert counts == expected
 
 
@@ -181,7 +183,7 @@ def test_scene_outputs_limit_the_dag(tmp_path):
     wd = copy_workflow(tmp_path)
     cfg = {"scenes": {"only": {"scene": {"contact": {"friction": 0.3}},
                                "outputs": ["compaction"]}},
-           "run": ["only"], "run_sweeps": []}
+           "run": ["only"], "run_sweeps": [], "studies": {"enabled": False}}
     (wd / "config" / "only.yaml").write_text(yaml.safe_dump(cfg))
     counts = job_counts(wd, "--configfile", "config/only.yaml")
     assert counts == {"generate": 1, "settle": 1, "compact": 1, "catalog": 1, "all": 1}

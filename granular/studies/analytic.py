@@ -369,15 +369,17 @@ def fractions_for(c, fractions=FRACTIONS):
 
 def run_time(c, dt, repeat=3, min_total=0.02):
     """Best wall time (s) of at least ``repeat`` unsampled runs of the case at ``dt`` (engine
-    set-up excluded), repeated up to 50 times while they add up to less than ``min_total``."""
-    best, total, count = math.inf, 0.0, 0
+    set-up excluded), repeated up to 50 times while they add up to less than ``min_total``;
+    and the best CPU time (s, :func:`time.process_time`) of the same runs."""
+    best, best_cpu, total, count = math.inf, math.inf, 0.0, 0
     while count < repeat or (total < min_total and count < 50):
         eng = c.engine(dt)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         eng.run(c.duration, c.duration)
-        seconds = time.perf_counter() - t0
-        best, total, count = min(best, seconds), total + seconds, count + 1
-    return best
+        seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
+        best, best_cpu = min(best, seconds), min(best_cpu, cpu)
+        total, count = total + seconds, count + 1
+    return best, best_cpu
 
 
 def analytic_rows(names=tuple(CASES), schemes=SCHEMES, fractions=FRACTIONS, repeat=3):
@@ -393,13 +395,13 @@ def analytic_rows(names=tuple(CASES), schemes=SCHEMES, fractions=FRACTIONS, repe
                 dt = f * c.period
                 runs = [case(name, scheme, dt, ph) for ph in PHASES[name]]
                 measured = [r.measure(r.engine(dt)) for r in runs]
-                seconds = run_time(runs[0], dt, repeat)
+                seconds, cpu = run_time(runs[0], dt, repeat)
                 for q in QUANTITIES[name]:
                     errors = [abs(m[q] / c.exact[q] - 1.0) for m in measured]
                     worst = int(np.argmax(errors))
                     rows.append(dict(case=name, quantity=q, scheme=scheme, dt_fraction=f,
                                      dt=dt, value=measured[worst][q], exact=c.exact[q],
-                                     error=errors[worst], run_time=seconds,
+                                     error=errors[worst], run_time=seconds, cpu_time=cpu,
                                      bound_fraction=c.bound / c.period, stable=1))
     return rows
 
@@ -469,19 +471,20 @@ def compaction_rows(scene, state, case_name, schemes=SCHEMES, fractions=COMPACTI
             if dt >= LIMIT_FRACTION * bound:
                 continue
             sc = base.updated({"integrator": {"dt": dt}})
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             try:
                 result = _compaction_series(simulate.compact(sc, state, progress_every=1e9))
             except simulate.InstabilityError:
                 result = None
-            runs[f] = (dt, actual, time.perf_counter() - t0, bound, result)
+            runs[f] = (dt, actual, (time.perf_counter() - t0, time.process_time() - c0),
+                       bound, result)
         ref = refs[scheme] = runs.pop(reference_fraction)[4]
-        for f, (dt, actual, seconds, bound, s) in runs.items():
+        for f, (dt, actual, (seconds, cpu), bound, s) in runs.items():
             errors = compaction_errors(s, ref) if s is not None else {}
             for q in QUANTITIES["compaction"]:
                 rows.append(dict(case=case_name, quantity=q, scheme=scheme, dt_fraction=actual,
                                  dt=dt, value=np.nan, exact=np.nan,
-                                 error=errors.get(q, np.nan), run_time=seconds,
+                                 error=errors.get(q, np.nan), run_time=seconds, cpu_time=cpu,
                                  bound_fraction=bound * actual / dt, stable=int(s is not None)))
                 if s is not None:
                     last = {"sigma33": s["sigma33"][-1], "bottom_reaction": s["bottom"][-1],
@@ -506,6 +509,7 @@ _ROW_VARS = {
     "exact": ("1", "closed-form value, or the reference run's (SI units of the quantity)"),
     "error": ("1", "relative error against the closed form or the reference run"),
     "run_time": ("s", "wall-clock run time, best of the repeats, compilation excluded"),
+    "cpu_time": ("s", "CPU time of the process over the same runs (best of the repeats)"),
     "bound_fraction": ("1", "the scheme's single-contact stability bound over the contact period"),
     "stable": ("1", "1 when the run finished, 0 when the guard stopped it"),
 }
@@ -515,7 +519,7 @@ def rows_dataset(rows):
     """An ``xarray.Dataset`` over the dimension ``run`` of the study's row dicts."""
     data = {}
     for k, (units, long_name) in _ROW_VARS.items():
-        values = [r[k] for r in rows]
+        values = [r.get(k, np.nan) for r in rows]
         arr = np.array(values, dtype=object if isinstance(values[0], str) else
                        (np.int8 if k == "stable" else float))
         data[k] = xr.Variable(("run",), arr, {"units": units, "long_name": long_name}
@@ -747,6 +751,8 @@ def markdown(summary):
     default = float(summary.attrs.get("default_dt_fraction", 0.01))
     case, qty, sch = (summary[k].values.astype(str) for k in ("case", "quantity", "scheme"))
     frac, rt = summary["dt_fraction"].values, summary["run_time"].values
+    cpu = (summary["cpu_time"].values if "cpu_time" in summary
+           else np.full(rt.shape, np.nan))
     lines = [
         "# Error against run time",
         "",
@@ -755,12 +761,13 @@ def markdown(summary):
         f"steps given as dt_fraction = dt / contact period. Order p: slope of log error "
         f"against log dt for dt_fraction <= {FIT_MAX_FRACTION:g}; 'exact': every error is "
         f"round-off (< {ROUNDOFF:g}). Run times: wall-clock seconds, best of repeats, numba "
-        f"compilation excluded. Target accuracy {100 * target:g} %.",
+        f"compilation excluded; the CPU time of the same runs shows how much other load on "
+        f"the machine slowed them. Target accuracy {100 * target:g} %.",
         "",
         f"| case | quantity | scheme | order p | error at {default:g} | run time at {default:g} (s) "
-        f"| largest dt_fraction within {100 * target:g} % (tested) | same, from fit "
-        f"| largest stable dt_fraction |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        f"| CPU time (s) | largest dt_fraction within {100 * target:g} % (tested) "
+        f"| same, from fit | largest stable dt_fraction |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for k, (c, q, s) in enumerate(zip(*(summary[v].values.astype(str)
                                         for v in ("fit_case", "fit_quantity", "fit_scheme")))):
@@ -776,7 +783,7 @@ def markdown(summary):
         at_default = f"< {ROUNDOFF:g}" if exact else _g(at_default, ".2e")
         lines.append(
             f"| {c} | {q} | {SCHEME_LABELS.get(s, s)} | {order} "
-            f"| {at_default} | {_g(rt[sel][near], '.3g')} "
+            f"| {at_default} | {_g(rt[sel][near], '.3g')} | {_g(cpu[sel][near], '.3g')} "
             f"| {_g(summary['fraction_within_target'].values[k], '.4g')} "
             f"| {fit_text} "
             f"| {_g(summary['largest_stable_fraction'].values[k], '.4g')} |")

@@ -65,6 +65,7 @@ rule stress_table:
 rule catalog:
     input:
         dataset_targets(),
+        study_dataset_targets(),
     output:
         report(f"{RESULTS}/catalog.csv", caption="../report/catalog.rst", category="datasets"),
     params:

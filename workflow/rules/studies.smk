@@ -10,6 +10,7 @@
 import copy as _copy
 
 _STUDY_DEFAULTS = {
+    "enabled": True,                                    # false: no study in this run
     "analytic": {"repeat": 3},
     "compaction": {"scenes": None, "duration": 0.2},   # s of compaction instead of 1 s
     "stability": {"duration": 0.5},                     # s of settling of each packing
@@ -58,12 +59,16 @@ def study_stability_inputs(wildcards=None):
 
 def study_targets():
     """The studies' final files: add them to `rule all`."""
+    if not STUDIES["enabled"]:
+        return []
     return ([f"{STUDY_DIR}/error_vs_runtime.{e}" for e in ("nc", "png", "md")]
             + [f"{STUDY_DIR}/stability.{e}" for e in ("nc", "md")])
 
 
 def study_dataset_targets():
     """Every netCDF file of the studies (for the catalog, if wanted)."""
+    if not STUDIES["enabled"]:
+        return []
     return study_row_files() + study_stability_inputs() + [
         f"{STUDY_DIR}/error_vs_runtime.nc", f"{STUDY_DIR}/stability.nc"]
 
@@ -73,7 +78,7 @@ rule study_analytic:
         f"{STUDY_DIR}/analytic.nc",
     params:
         repeat=STUDIES["analytic"]["repeat"],
-    threads: workflow.cores  # alone on the machine: its run times are measured
+    threads: workflow.cores  # reserves the machine (its run times are measured); kernels stay serial
     log:
         f"{STUDY_DIR}/logs/analytic.log",
     benchmark:
@@ -92,7 +97,7 @@ rule study_compaction:
         scenes={c: parameters(SCENES[n], "compact") for c, n in study_compaction_cases().items()},
         names={c: SCENES[n].name for c, n in study_compaction_cases().items()},
         duration=STUDIES["compaction"]["duration"],
-    threads: workflow.cores  # alone on the machine: its run times are measured
+    threads: workflow.cores  # reserves the machine (its run times are measured); kernels stay serial
     log:
         f"{STUDY_DIR}/logs/compaction.log",
     benchmark:

@@ -120,4 +120,34 @@ properties:
             exclusiveMinimum: 0
             default: 0.02
             description: spacing of the interpolation grid (m)
+  studies:
+    type: object
+    default: {}
+    additionalProperties: false
+    description: the error-versus-run-time study and the stability suite (workflow/rules/studies.smk)
+    properties:
+      enabled: {type: boolean, description: run the studies}
+      analytic:
+        type: object
+        additionalProperties: false
+        properties:
+          repeat: {type: integer, minimum: 1, description: timing repetitions of each analytic run}
+      compaction:
+        type: object
+        additionalProperties: false
+        properties:
+          scenes: {type: [array, "null"], items: {type: string}, description: scenes whose compaction is timed (null = the table's scenes)}
+          duration: {type: number, exclusiveMinimum: 0, description: compaction time of each timed run (s)}
+      stability:
+        type: object
+        additionalProperties: false
+        properties:
+          duration: {type: number, exclusiveMinimum: 0, description: simulated time of each stability case (s)}
+      deep_column:
+        type: object
+        additionalProperties: false
+        properties:
+          enabled: {type: boolean, description: run the deep-column case}
+          count: {type: integer, minimum: 1, description: particles of the deep column}
+          duration: {type: number, exclusiveMinimum: 0, description: settling time of the deep column (s)}
 required: [scenes]
