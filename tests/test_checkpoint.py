@@ -95,7 +95,7 @@ def test_checkpoint_of_other_parameters_is_ignored(tmp_path, monkeypatch):
 def test_sigkill_during_settle_then_rerun_is_identical(tmp_path):
     """SIGKILL a settle run part way (after a checkpoint), rerun the same command: the output
     equals an uninterrupted run's."""
-    m = Scene.from_mapping({"particles": {"count": 168}, "contact": {"friction": 0.3},
+    m = Scene.from_mapping({"particles": {"count": 336}, "contact": {"friction": 0.3},
                             "settle": {"max_time": 15.0, "snapshot_times": [0.5]},
                             "checkpoint": {"interval": 0.25}}).to_mapping()
     scene_file = tmp_path / "scene.yaml"
@@ -107,8 +107,11 @@ def test_sigkill_during_settle_then_rerun_is_identical(tmp_path):
     proc = subprocess.Popen(cmd + ["--out", str(out)])
     deadline = time.time() + 120
     while not ckpt.exists() and proc.poll() is None and time.time() < deadline:
-        time.sleep(0.01)
-    time.sleep(0.3)                       # let it run on past the checkpoint
+        time.sleep(0.005)
+    first = ckpt.stat().st_mtime_ns if ckpt.exists() else None
+    while (ckpt.exists() and ckpt.stat().st_mtime_ns == first and proc.poll() is None
+           and time.time() < deadline):
+        time.sleep(0.005)                 # kill just after the second checkpoint
     assert proc.poll() is None, "the run ended before it could be killed"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
