@@ -57,7 +57,7 @@ def smoke_runs(tmp_path_factory):
     snakemake(a, "-c", "2", "--configfile", "config/smoke.yaml")
     b = copy_workflow(tmp_path_factory.mktemp("b"))
     (b / "config" / "smoke_one.yaml").write_text(
-        yaml.safe_dump({"run": ["smoke_mu0.3"], "run_sweeps": []}))
+        yaml.safe_dump({"run": ["smoke_mu0.3"], "run_sweeps": [], "studies": {"enabled": False}}))
     snakemake(b, "-c", "2", "--configfile", "config/smoke.yaml", "config/smoke_one.yaml")
     return a, b
 
@@ -96,7 +96,7 @@ def test_smoke_run_produces_every_target_as_contract_datasets(smoke_runs):
             json.loads(ds.attrs["parameters"])
             ids[ds.attrs["dataset_id"]] = ds.attrs["parents"].split()
             for name, v in ds.variables.items():
-                if name in ds.dims and v.dtype.kind in "US":
+                if v.dtype.kind in "USO":      # labels carry no units
                     continue
                 assert "units" in v.attrs and "long_name" in v.attrs, (f.name, name)
     for parents in ids.values():
@@ -114,7 +114,8 @@ def test_smoke_run_produces_every_target_as_contract_datasets(smoke_runs):
 
 def test_two_smoke_runs_give_identical_data(smoke_runs):
     """The same config reproduces the same data values bit for bit (attributes aside): every
-    dataset of the second run equals the first run's, ids included."""
+    dataset of the second run (the studies' measured run times left out) equals the first
+    run's, ids included."""
     a, b = (wd / "results" / "smoke" for wd in smoke_runs)
     files = sorted(p.relative_to(b) for p in b.rglob("*.nc"))
     assert len([f for f in files if f.parts[0] == "smoke_mu0.3"]) == 5
@@ -129,6 +130,7 @@ def test_report_collects_the_figures(smoke_runs, tmp_path):
     wd = smoke_runs[0]
     out = tmp_path / "report.html"
     snakemake(wd, "--report", str(out), "--configfile", "config/smoke.yaml")
+    assert "error_vs_runtime.png" in out.read_text(errors="replace")
     text = out.read_text(errors="replace")
     assert out.stat().st_size > 100_000
     for name in ("fig5-8_stresses.png", "fig9_sigma33.png", "stress_tensors.csv"):

@@ -78,7 +78,7 @@ rule study_analytic:
         f"{STUDY_DIR}/analytic.nc",
     params:
         repeat=STUDIES["analytic"]["repeat"],
-    threads: workflow.cores  # reserves the machine (its run times are measured); kernels stay serial
+    threads: 2  # reserves this 2-core machine (run times are measured; --cores caps it); kernels stay serial
     log:
         f"{STUDY_DIR}/logs/analytic.log",
     benchmark:
@@ -97,7 +97,7 @@ rule study_compaction:
         scenes={c: parameters(SCENES[n], "compact") for c, n in study_compaction_cases().items()},
         names={c: SCENES[n].name for c, n in study_compaction_cases().items()},
         duration=STUDIES["compaction"]["duration"],
-    threads: workflow.cores  # reserves the machine (its run times are measured); kernels stay serial
+    threads: 2  # reserves this 2-core machine (run times are measured; --cores caps it); kernels stay serial
     log:
         f"{STUDY_DIR}/logs/compaction.log",
     benchmark:
