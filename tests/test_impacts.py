@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import quad
+from granular.studies.analytic import hertz_theory  # the closed forms, shared with the study
 
 SCHEMES = ["gear5", "verlet"]
 R = 0.03                       # m, the paper's smallest radius
@@ -106,18 +106,6 @@ def test_damped_hooke_impact(explicit_scene, sample_run, scheme, target):
 
 
 # ---------------------------------------------------------------- undamped Hertz impacts
-
-
-def hertz_theory(material, m_ij, r_ij, v):
-    """(h_max, t_c exact, t_c of REFERENCE.md's 2.87 formula) of an undamped Hertz impact."""
-    e_star = material.youngs_modulus / (2.0 * (1.0 - material.poisson_ratio ** 2))
-    h_max = (15.0 * m_ij * v ** 2 / (16.0 * e_star * math.sqrt(r_ij))) ** 0.4
-    # energy: m/2 h'^2 + (2/5)(4/3) E* sqrt(R) h^(5/2) = m v^2/2,
-    # so t_c = 2 (h_max/v) int_0^1 dx/sqrt(1 - x^2.5)
-    integral = quad(lambda x: 1.0 / math.sqrt(1.0 - x ** 2.5), 0.0, 1.0)[0]
-    t_c = 2.0 * integral * h_max / v
-    t_c_287 = 2.87 * (m_ij ** 2 / (r_ij * e_star ** 2 * v)) ** 0.2
-    return h_max, t_c, t_c_287
 
 
 def hertz_impact(explicit_scene, sample_run, scheme, target, dt=None):
