@@ -28,6 +28,7 @@ from granular.scene import Scene
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from slurm_cluster import SlurmCluster, Unavailable  # noqa: E402
+from test_workflow import copy_workflow
 
 TARGETS = ("results/smoke/smoke_mu0/compaction.nc", "results/smoke/smoke_mu0.3/compaction.nc",
            "results/smoke/smoke_mu0.3/figures/fig4-7_reactions.png")
@@ -99,7 +100,7 @@ def test_workflow_jobs_carry_the_scene_resources(tmp_path):
     mem_mb and runtime (the sweep's N = 8000 settles ask for more than N = 1980)."""
     pytest.importorskip("snakemake_executor_plugin_slurm",
                         reason="snakemake-executor-plugin-slurm not installed")
-    wd = _copy_workflow(tmp_path)
+    wd = copy_workflow(tmp_path)
     proc = _snakemake(wd, "-n", "--workflow-profile", "workflow/profiles/slurm",
                       "--executor", "dryrun")
     out = proc.stdout
@@ -114,14 +115,6 @@ def test_workflow_jobs_carry_the_scene_resources(tmp_path):
 
 
 # ----------------------------------------------------------------- the SLURM cluster
-
-
-def _copy_workflow(dest):
-    dest.mkdir(parents=True, exist_ok=True)
-    shutil.copy(ROOT / "Snakefile", dest / "Snakefile")
-    for d in ("workflow", "config"):
-        shutil.copytree(ROOT / d, dest / d, ignore=shutil.ignore_patterns("__pycache__"))
-    return dest
 
 
 def _snakemake(cwd, *args, env=None, timeout=600):
@@ -196,7 +189,7 @@ def test_workflow_on_slurm_matches_a_local_run(cluster, tmp_path, monkeypatch):
     scene, left with a checkpoint as by an earlier killed attempt, is killed on the cluster
     once more (scancel) and resubmitted by Snakemake's retries with twice the runtime, and
     resumes from its checkpoint; the netCDF data equal a local run's."""
-    local, slurm = _copy_workflow(tmp_path / "local"), _copy_workflow(tmp_path / "slurm")
+    local, slurm = copy_workflow(tmp_path / "local"), copy_workflow(tmp_path / "slurm")
     config = ("--configfile", "config/smoke.yaml")
 
     t0 = time.time()
