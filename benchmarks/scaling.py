@@ -2,39 +2,51 @@
 
     python benchmarks/scaling.py [--counts 2000 8000 32000 128000 512000] [--threads 1 2]
                                  [--friction 0 0.3] [--particle-steps 2e7] [--steps S]
+                                 [--repeats 3]
 
 For every friction, particle count and thread count, runs Gear-5 at dt = 1e-4 s from a
 settled state and prints one JSON line per case:
 ``{"case", "N", "copies", "threads", "numba_threads", "steps", "dt", "seconds",
-"particle_steps_per_s", "peak_bytes_per_particle", "rebuilds"}``.
+"particle_steps_per_s", "each_particle_steps_per_s", "peak_bytes_per_particle",
+"engine_bytes_per_particle", "input_bytes_per_particle", "rebuilds"}``.
 
 The settled state. Settling N = 512 000 particles from a generation column would take hours,
 so the state is built cheaply from the paper's settled packing (N = 1980 in the 0.7 x 0.6 m
 box: ``results/paper_mu{mu}/settled.nc`` when the workflow has made it, else settled here
-once, about a minute): ``nx x ny`` copies of it side by side in x and y, each shifted by a
-whole box width (copy (a, b) by ``(a L_x, b L_y, 0)``), inside one box whose x and y walls
-are moved out to ``nx L_x`` and ``ny L_y``. Every copy keeps its velocities, angular
-velocities and the tangential displacements of its contacts (pair contacts with the
-particle indices of the copy; wall contacts only where that wall is still a wall, i.e. on
-the outside of the tiled box). Where two copies meet, the particles that leaned on the old
-wall now lean on the particles of the next copy (overlaps of the order of a wall overlap),
-so the tiled packing is dense and contact-rich like a settled one and stays near rest: a
-stand-in for a settled state of ``1980 nx ny`` particles, not a settled state itself. The
-copies are ``nx = ny`` = 1, 2, 4, 8, 16 for the counts 2 000 ... 512 000 (N = 1980, 7920,
-31 680, 126 720, 506 880: the nearest square number of copies).
+once, about a minute): ``nx x ny`` copies of it side by side in x and y, copy (a, b) shifted
+by ``(a L_x, b L_y, 0)``, inside one box whose x and y walls are moved out to ``nx L_x`` and
+``ny L_y``. Alternate copies are mirrored (copy a in x when a is odd, in y when b is odd,
+velocities, spins and tangential displacements with them), so that where two copies meet
+every particle that leaned on the removed wall now meets its own mirror image: for the
+Hooke law a mirror pair at twice the wall overlap, with half the reduced radius and mass,
+pushes exactly as the wall did (normal spring and dashpot), so the packing stays at rest
+instead of slumping into the seams (plain shifted copies leave gaps and overlaps there: a
+transient of some 3 J of kinetic energy per copy against 0.15 J mirrored). What the seams
+lose is the friction of the removed walls (their tangential history is dropped), so the
+packing adjusts slightly; pair contacts keep their history, and the outer walls theirs. The
+result is a dense, contact-rich state of ``1980 nx ny`` particles with the settled packing's
+coordination (4.4 list pairs and 3.3 contacts a particle), a stand-in for a settled state,
+not one. The copies are ``nx = ny`` = 1, 2, 4, 8, 16 for the counts 2 000 ... 512 000
+(N = 1980, 7920, 31 680, 126 720, 506 880: the nearest square number of copies).
 
 Timing. Each case runs in a fresh process: the kernels come from numba's cache (warmed on a
 tiny scene first), the engine is built on the tiled state, runs 20 warm-up steps, then
-``steps`` steps are timed by the wall clock (by default ``--particle-steps / N`` steps, at
-least 40; ``--steps`` fixes the count for every case). Threads: ``granular.stages.set_threads``
-with the case's count (1 runs the serial kernels).
+``--repeats`` (3) consecutive segments of ``steps`` steps each are timed by the wall clock
+(by default ``--particle-steps / N`` steps, at least 40; ``--steps`` fixes the count for
+every case), list rebuilds included; ``seconds`` and ``particle_steps_per_s`` are the
+fastest segment's (the machine is shared: the others, ``each_particle_steps_per_s``, show
+what other work took), ``rebuilds`` counts the rebuilds of all segments.
+Threads: ``granular.stages.set_threads`` with the case's count (1 runs the serial kernels).
 
-Memory. ``peak_bytes_per_particle`` is the peak resident set size of the case's process
-(``resource.getrusage(RUSAGE_SELF).ru_maxrss``) at the end of the run minus the resident set
-size just before the tiled state was built (after imports and kernel loading), over N: the
-tiled input state, the engine (state, Gear derivatives, neighbour list, contact history,
-last-good copies, per-thread accumulators) and every temporary of the run, list rebuilds
-included. Small N is dominated by allocator granularity (the number is an upper bound there).
+Memory, by the resident set size (the kernel's peak-RSS mark, which is what
+``resource.getrusage(RUSAGE_SELF).ru_maxrss`` reports: ``VmHWM``, reset just before the
+engine is built so that earlier peaks do not hide it). ``peak_bytes_per_particle`` is that
+peak, at the end of the run, minus the resident set size just before the engine was built,
+over N: the engine (state, Gear derivatives, neighbour list, contact history, last-good
+copies, per-thread accumulators) and every temporary of its construction and of the run,
+list rebuilds included. The input state handed to the engine (built by the caller, here
+the tiling; ``input_bytes_per_particle``, its arrays' size) is not in it.
+``engine_bytes_per_particle`` is the size of the distinct arrays the engine holds at the end.
 """
 
 import argparse
@@ -131,14 +143,49 @@ def tile(state, nx, ny):
     return out
 
 
-def _rss_bytes():
-    with open("/proc/self/statm") as fh:
-        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+def _status_kib(field):
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith(field + ":"):
+                return int(line.split()[1])
+    raise KeyError(field)
+
+
+def _reset_peak():
+    """Reset the kernel's peak-RSS mark (Linux >= 4.0); False when not allowed."""
+    try:
+        with open("/proc/self/clear_refs", "w") as fh:
+            fh.write("5")
+        return True
+    except OSError:
+        return False
+
+
+def _engine_bytes(eng):
+    """Bytes of the distinct arrays an engine holds (its state, list, history, last-good
+    copies)."""
+    seen, total = set(), 0
+
+    def add(x):
+        nonlocal total
+        if isinstance(x, np.ndarray):
+            base = x if x.base is None else x.base
+            if id(base) not in seen and isinstance(base, np.ndarray):
+                seen.add(id(base))
+                total += base.nbytes
+        elif isinstance(x, dict):
+            for v in x.values():
+                add(v)
+        elif isinstance(x, (tuple, list)):
+            for v in x:
+                add(v)
+    add(list(vars(eng).values()))
+    return total
 
 
 def _warm_kernels(mu):
     """Load (or compile, on a cold cache) the kernels on a tiny explicit scene."""
-    from granular import simulate
+    from granular import generate, simulate
     from granular.scene import Scene
     pos = [[0.1 * i, 0.0, 0.05 + 0.001 * i] for i in range(4)]
     scene = Scene.from_mapping({"particles": {"explicit": {"position": pos, "radius": 0.052,
@@ -147,13 +194,14 @@ def _warm_kernels(mu):
                                         "walls": ["z_min"]},
                                 "contact": {"friction": mu},
                                 "integrator": {"scheme": "gear5", "dt": DT}})
-    from granular import generate
     eng = simulate.Engine(scene, generate.particles(scene))
     eng.run(5 * DT, 1.0)
 
 
 def run_case(mu, copies, threads, steps, source_file):
     """One case in this process; returns its JSON-able result."""
+    import gc
+
     import numba
 
     from granular import simulate, stages
@@ -162,33 +210,43 @@ def run_case(mu, copies, threads, steps, source_file):
     with np.load(source_file, allow_pickle=False) as f:
         source = {k: f[k] for k in f.files}
     source["wall_labels"] = [str(s) for s in source["wall_labels"]]
-    base = _rss_bytes()
     state = tile(source, copies, copies)
+    n = len(state["radius"])
+    input_bytes = sum(v.nbytes for v in state.values() if isinstance(v, np.ndarray))
+    gc.collect()
+    base = _status_kib("VmRSS") * 1024
+    if not _reset_peak():
+        base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     scene = _scene(mu)
     eng = simulate.Engine(scene, state, simulate.walls_of_state(state))
-    del state
-    n = eng.n
     if steps is None:
         steps = max(40, int(round(args_particle_steps / n)))
     eng.run(WARMUP_STEPS * DT, 1.0)
     reb0 = eng.n_rebuilds
-    t0 = time.perf_counter()
-    eng.run(steps * DT, 1.0)
-    seconds = time.perf_counter() - t0
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    times = []
+    for _ in range(args_repeats):
+        t0 = time.perf_counter()
+        eng.run(steps * DT, 10.0)
+        times.append(time.perf_counter() - t0)
+    seconds = min(times)
+    peak = _status_kib("VmHWM") * 1024
     return {"case": f"gear5-mu{mu:g}", "N": n, "copies": copies * copies,
             "threads": eng.threads, "numba_threads": numba.get_num_threads(),
             "steps": steps, "dt": DT, "seconds": round(seconds, 4),
             "particle_steps_per_s": round(n * steps / seconds),
+            "each_particle_steps_per_s": [round(n * steps / t) for t in times],
             "peak_bytes_per_particle": round((peak - base) / n),
+            "engine_bytes_per_particle": round(_engine_bytes(eng) / n),
+            "input_bytes_per_particle": round(input_bytes / n),
             "rebuilds": eng.n_rebuilds - reb0}
 
 
 args_particle_steps = 2e7
+args_repeats = 3
 
 
 def main():
-    global args_particle_steps
+    global args_particle_steps, args_repeats
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--counts", type=int, nargs="+", default=sorted(COPIES),
                     help=f"target particle counts, of {sorted(COPIES)}")
@@ -197,11 +255,14 @@ def main():
     ap.add_argument("--particle-steps", type=float, default=2e7,
                     help="timed steps per case are this over N (at least 40)")
     ap.add_argument("--steps", type=int, default=None, help="timed steps of every case")
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="timed segments of --steps steps each; the fastest is reported")
     ap.add_argument("--settled-dir", default=os.path.join(ROOT, "results"))
     ap.add_argument("--case", nargs=4, metavar=("MU", "COPIES", "THREADS", "SOURCE"),
                     help=argparse.SUPPRESS)   # one case, in a child process
     args = ap.parse_args()
     args_particle_steps = args.particle_steps
+    args_repeats = args.repeats
     if args.case:
         mu, copies, threads, source = args.case
         print(json.dumps(run_case(float(mu), int(copies), int(threads), args.steps, source)),
@@ -221,7 +282,8 @@ def main():
                 for threads in args.threads:
                     cmd = [sys.executable, os.path.abspath(__file__), "--case", str(mu),
                            str(COPIES[count]), str(threads), source,
-                           "--particle-steps", str(args.particle_steps)]
+                           "--particle-steps", str(args.particle_steps),
+                           "--repeats", str(args.repeats)]
                     if args.steps is not None:
                         cmd += ["--steps", str(args.steps)]
                     res = subprocess.run(cmd, capture_output=True, text=True)

@@ -14,3 +14,7 @@ Modules, one job each:
 """
 
 __version__ = "0.1.0"
+
+from ._kernel_cache import use_source_keyed_cache  # noqa: E402
+
+use_source_keyed_cache()

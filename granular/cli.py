@@ -41,6 +41,8 @@ def _setup_logging(logfile, quiet):
 
 
 def _run(args):
+    if args.threads is not None:
+        stages.set_threads(args.threads)
     scene = Scene.from_yaml(args.scene)
     every = args.progress_every
     if args.stage == "generate":
@@ -106,6 +108,8 @@ def main(argv=None):
     r.add_argument("--progress-every", type=float, default=5.0,
                    help="seconds of wall time between progress lines")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
+    r.add_argument("--threads", type=int, help="kernel threads (default: GRANULAR_THREADS, "
+                   "else an explicit NUMBA_NUM_THREADS, else 1; see granular.parallel)")
     c = sub.add_parser("catalog", help="list the datasets under a results folder")
     c.add_argument("--results", default="results", help="results folder (default: results)")
     c.add_argument("--write", action="store_true", help="also write RESULTS/catalog.csv")

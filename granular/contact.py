@@ -32,16 +32,16 @@ the general law; ``forces_frictionless`` is the same law with ``mu = 0`` and no 
 history, rotation or torque, which a frictionless scene does not need. Both give the same
 forces (bit for bit) for ``mu = 0``. Each is a loop over the rows of the neighbour list
 (``frictional_rows``, ``frictionless_rows`` take a range of rows); :func:`forces_blocks` runs
-fixed blocks of rows in parallel, each into its own accumulator, and :func:`add_blocks` sums
-the accumulators in block order (:mod:`granular.parallel`: deterministic for a given thread
-count, the serial result up to the order of summation).
+fixed blocks of rows in parallel, each writing only its own particles and listing the
+reactions on the others, which are then added in block order (:mod:`granular.parallel`:
+deterministic for a given thread count, the serial result up to the order of summation).
 """
 
 import numpy as np
 from numba import njit, prange
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def normal_elastic(kn_coef, hertz, r_ij, h):
     """Magnitude of F_n^e (N) for overlap ``h`` (m): ``kn_coef R_ij^(2-alpha) h^alpha``."""
     if hertz:
@@ -49,7 +49,7 @@ def normal_elastic(kn_coef, hertz, r_ij, h):
     return kn_coef * r_ij * h
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _tangential(kt_coef, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz,
                 vtx, vty, vtz, x0, x1, x2, hist_dt):
     """Tangential force and updated history of one contact.
@@ -96,6 +96,26 @@ def _tangential(kt_coef, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz,
     return ftx, fty, ftz, p0, p1, p2
 
 
+@njit(cache=True, inline="always")
+def _not_zero(x0, x1, x2):
+    """False only when all three are +0.0 (bit for bit: -0.0 counts as not zero), so that
+    skipping the write of zeros over them leaves the same bits."""
+    return (x0 != 0.0 or x1 != 0.0 or x2 != 0.0 or np.signbit(x0) or np.signbit(x1)
+            or np.signbit(x2))
+
+
+@njit(cache=True, inline="always")
+def _worst_overlap(h, rmin, i, worst, worst_p):
+    """``(worst, worst_p)`` updated with particle i's overlap ``h`` over ``rmin``; divides only
+    when it may be a new maximum (the margin is far above rounding, so no case where
+    ``h / rmin > worst`` is missed)."""
+    if h > worst * rmin * 0.999999:
+        ratio = h / rmin
+        if ratio > worst:
+            return ratio, i
+    return worst, worst_p
+
+
 @njit(cache=True)
 def count_contacts(pos, radius, nl_start, nl_j, w_normal, w_offset):
     """Number of the contacts the kernels record at this state (pairs of the list in touch,
@@ -135,40 +155,64 @@ def forces_frictional(pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
     first, contact point, xi. Returns ``(n_recorded, max_overlap_ratio, particle_of_max)``
     where the ratio is h over the smaller radius.
     """
-    return frictional_rows(0, pos.shape[0], pos, vel, omega, radius, mass, nl_start, nl_j,
-                           xi_pair, w_normal, w_offset, w_vel, xi_wall,
-                           kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt,
-                           force, torque, wall_force, update_history,
-                           rec_first, rec_second, rec_force, rec_point, rec_xi)
+    r = frictional_rows(0, pos.shape[0], pos, vel, omega, radius, mass, nl_start, nl_j,
+                        xi_pair, w_normal, w_offset, w_vel, xi_wall,
+                        kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt,
+                        force, torque, wall_force, update_history,
+                        rec_first, rec_second, rec_force, rec_point, rec_xi,
+                        np.zeros(0, dtype=np.int64), np.zeros((0, 6)))
+    return r[0], r[1], r[2]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
                     w_normal, w_offset, w_vel, xi_wall,
                     kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt,
                     force, torque, wall_force, update_history,
-                    rec_first, rec_second, rec_force, rec_point, rec_xi):
+                    rec_first, rec_second, rec_force, rec_point, rec_xi, far_j, far_f):
     """:func:`forces_frictional` over the rows ``i0 <= i < i1`` of the neighbour list (their
     pairs and their wall contacts) only. A row adds to its particle i and to partners
-    j > i, never to a particle before ``i0``."""
+    j > i, never to a particle before ``i0``. The reactions on partners past the rows
+    (``j >= i1``) are not added but listed, in row order, in ``far_j`` (their particle) and
+    ``far_f`` (``-F`` and the torque on j, 6 columns) for the caller to add: a block of rows
+    then writes only its own particles. Returns ``(n_recorded, max_overlap_ratio,
+    particle_of_max, n_far)``.
+
+    Written for the cost per pair with every floating-point operation as the law states it
+    (the results are those of the plain loop bit for bit): particle i's state is read once
+    per row and its force and torque summed in registers, in the same order as into the
+    arrays (no partner of the row is i itself); the partner index is unsigned and the rows
+    start at 0 or later, so no index needs a negative-index correction; no division checks
+    for zero (``error_model="numpy"``: a zero distance gives non-finite forces, which the
+    guard reports); the largest overlap ratio is only divided out when it may be a new
+    maximum (``h > worst min(R_i, R_j)``, with a margin far above rounding, lets through
+    every case where ``h / min(R_i, R_j) > worst``); a history that is already zero is not
+    written again (for most list pairs and wall slots it stays zero)."""
     n_walls = w_offset.shape[0]
     record = rec_first.shape[0] > 0
     n_rec = 0
+    n_far = 0
     worst = 0.0
     worst_p = -1
-    for i in range(i0, i1):
+    for i in range(max(i0, 0), i1):
         ri = radius[i]
         mi = mass[i]
+        pix, piy, piz = pos[i, 0], pos[i, 1], pos[i, 2]
+        uix, uiy, uiz = vel[i, 0], vel[i, 1], vel[i, 2]
+        oix, oiy, oiz = omega[i, 0], omega[i, 1], omega[i, 2]
+        fix, fiy, fiz = force[i, 0], force[i, 1], force[i, 2]
+        tix, tiy, tiz = torque[i, 0], torque[i, 1], torque[i, 2]
         for k in range(nl_start[i], nl_start[i + 1]):
-            j = nl_j[k]
-            dx = pos[i, 0] - pos[j, 0]
-            dy = pos[i, 1] - pos[j, 1]
-            dz = pos[i, 2] - pos[j, 2]
+            jj = nl_j[k]
+            j = np.uint64(jj)
+            dx = pix - pos[j, 0]
+            dy = piy - pos[j, 1]
+            dz = piz - pos[j, 2]
             rj = radius[j]
             rsum = ri + rj
             d2 = dx * dx + dy * dy + dz * dz
             if d2 >= rsum * rsum:
-                if update_history:
+                if update_history and _not_zero(xi_pair[k, 0], xi_pair[k, 1], xi_pair[k, 2]):
                     xi_pair[k, 0] = 0.0
                     xi_pair[k, 1] = 0.0
                     xi_pair[k, 2] = 0.0
@@ -184,9 +228,9 @@ def frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pa
             li = -(ri - 0.5 * h)       # lever of i along n
             lj = rj - 0.5 * h          # lever of j along n
             # contact velocities v + w x d_c, with d_c = l n
-            vix = vel[i, 0] + li * (omega[i, 1] * nz - omega[i, 2] * ny)
-            viy = vel[i, 1] + li * (omega[i, 2] * nx - omega[i, 0] * nz)
-            viz = vel[i, 2] + li * (omega[i, 0] * ny - omega[i, 1] * nx)
+            vix = uix + li * (oiy * nz - oiz * ny)
+            viy = uiy + li * (oiz * nx - oix * nz)
+            viz = uiz + li * (oix * ny - oiy * nx)
             vjx = vel[j, 0] + lj * (omega[j, 1] * nz - omega[j, 2] * ny)
             vjy = vel[j, 1] + lj * (omega[j, 2] * nx - omega[j, 0] * nz)
             vjz = vel[j, 2] + lj * (omega[j, 0] * ny - omega[j, 1] * nx)
@@ -206,35 +250,42 @@ def frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pa
             fx = fn * nx + ftx
             fy = fn * ny + fty
             fz = fn * nz + ftz
-            force[i, 0] += fx
-            force[i, 1] += fy
-            force[i, 2] += fz
-            force[j, 0] -= fx
-            force[j, 1] -= fy
-            force[j, 2] -= fz
+            fix += fx
+            fiy += fy
+            fiz += fz
             # d_ci x F = li n x F_t (the normal part has no moment); d_cj x (-F) = -lj n x F_t
             cx = ny * ftz - nz * fty
             cy = nz * ftx - nx * ftz
             cz = nx * fty - ny * ftx
-            torque[i, 0] += li * cx
-            torque[i, 1] += li * cy
-            torque[i, 2] += li * cz
-            torque[j, 0] -= lj * cx
-            torque[j, 1] -= lj * cy
-            torque[j, 2] -= lj * cz
-            ratio = h / min(ri, rj)
-            if ratio > worst:
-                worst = ratio
-                worst_p = i
+            tix += li * cx
+            tiy += li * cy
+            tiz += li * cz
+            if jj < i1:
+                force[j, 0] -= fx
+                force[j, 1] -= fy
+                force[j, 2] -= fz
+                torque[j, 0] -= lj * cx
+                torque[j, 1] -= lj * cy
+                torque[j, 2] -= lj * cz
+            else:
+                far_j[n_far] = jj
+                far_f[n_far, 0] = fx
+                far_f[n_far, 1] = fy
+                far_f[n_far, 2] = fz
+                far_f[n_far, 3] = lj * cx
+                far_f[n_far, 4] = lj * cy
+                far_f[n_far, 5] = lj * cz
+                n_far += 1
+            worst, worst_p = _worst_overlap(h, min(ri, rj), i, worst, worst_p)
             if record:
                 rec_first[n_rec] = i
-                rec_second[n_rec] = j
+                rec_second[n_rec] = nl_j[k]
                 rec_force[n_rec, 0] = fx
                 rec_force[n_rec, 1] = fy
                 rec_force[n_rec, 2] = fz
-                rec_point[n_rec, 0] = pos[i, 0] + li * nx
-                rec_point[n_rec, 1] = pos[i, 1] + li * ny
-                rec_point[n_rec, 2] = pos[i, 2] + li * nz
+                rec_point[n_rec, 0] = pix + li * nx
+                rec_point[n_rec, 1] = piy + li * ny
+                rec_point[n_rec, 2] = piz + li * nz
                 rec_xi[n_rec, 0] = x0
                 rec_xi[n_rec, 1] = x1
                 rec_xi[n_rec, 2] = x2
@@ -243,18 +294,19 @@ def frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pa
             nx = w_normal[w, 0]
             ny = w_normal[w, 1]
             nz = w_normal[w, 2]
-            dist = pos[i, 0] * nx + pos[i, 1] * ny + pos[i, 2] * nz - w_offset[w]
+            dist = pix * nx + piy * ny + piz * nz - w_offset[w]
             h = ri - dist
             if h <= 0.0:
-                if update_history:
+                if update_history and _not_zero(xi_wall[i, w, 0], xi_wall[i, w, 1],
+                                                xi_wall[i, w, 2]):
                     xi_wall[i, w, 0] = 0.0
                     xi_wall[i, w, 1] = 0.0
                     xi_wall[i, w, 2] = 0.0
                 continue
             li = -dist                 # lever to the wall plane along n
-            vx = vel[i, 0] + li * (omega[i, 1] * nz - omega[i, 2] * ny) - w_vel[w, 0]
-            vy = vel[i, 1] + li * (omega[i, 2] * nx - omega[i, 0] * nz) - w_vel[w, 1]
-            vz = vel[i, 2] + li * (omega[i, 0] * ny - omega[i, 1] * nx) - w_vel[w, 2]
+            vx = uix + li * (oiy * nz - oiz * ny) - w_vel[w, 0]
+            vy = uiy + li * (oiz * nx - oix * nz) - w_vel[w, 1]
+            vz = uiz + li * (oix * ny - oiy * nx) - w_vel[w, 2]
             vn = vx * nx + vy * ny + vz * nz
             fn = normal_elastic(kn_coef, hertz, ri, h) - gamma_n * mi * vn
             ftx, fty, ftz, x0, x1, x2 = _tangential(
@@ -268,15 +320,15 @@ def frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pa
             fx = fn * nx + ftx
             fy = fn * ny + fty
             fz = fn * nz + ftz
-            force[i, 0] += fx
-            force[i, 1] += fy
-            force[i, 2] += fz
+            fix += fx
+            fiy += fy
+            fiz += fz
             wall_force[w, 0] -= fx
             wall_force[w, 1] -= fy
             wall_force[w, 2] -= fz
-            torque[i, 0] += li * (ny * ftz - nz * fty)
-            torque[i, 1] += li * (nz * ftx - nx * ftz)
-            torque[i, 2] += li * (nx * fty - ny * ftx)
+            tix += li * (ny * ftz - nz * fty)
+            tiy += li * (nz * ftx - nx * ftz)
+            tiz += li * (nx * fty - ny * ftx)
             ratio = h / ri
             if ratio > worst:
                 worst = ratio
@@ -287,14 +339,20 @@ def frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pa
                 rec_force[n_rec, 0] = fx
                 rec_force[n_rec, 1] = fy
                 rec_force[n_rec, 2] = fz
-                rec_point[n_rec, 0] = pos[i, 0] + li * nx
-                rec_point[n_rec, 1] = pos[i, 1] + li * ny
-                rec_point[n_rec, 2] = pos[i, 2] + li * nz
+                rec_point[n_rec, 0] = pix + li * nx
+                rec_point[n_rec, 1] = piy + li * ny
+                rec_point[n_rec, 2] = piz + li * nz
                 rec_xi[n_rec, 0] = x0
                 rec_xi[n_rec, 1] = x1
                 rec_xi[n_rec, 2] = x2
                 n_rec += 1
-    return n_rec, worst, worst_p
+        force[i, 0] = fix
+        force[i, 1] = fiy
+        force[i, 2] = fiz
+        torque[i, 0] = tix
+        torque[i, 1] = tiy
+        torque[i, 2] = tiz
+    return n_rec, worst, worst_p, n_far
 
 
 @njit(cache=True)
@@ -308,30 +366,37 @@ def forces_frictionless(pos, vel, radius, mass, nl_start, nl_j,
     torque; same arguments and records where they apply. Returns
     ``(n_recorded, max_overlap_ratio, particle_of_max)``.
     """
-    return frictionless_rows(0, pos.shape[0], pos, vel, radius, mass, nl_start, nl_j,
-                             w_normal, w_offset, w_vel, kn_coef, hertz, gamma_n, force,
-                             wall_force, rec_first, rec_second, rec_force, rec_point)
+    r = frictionless_rows(0, pos.shape[0], pos, vel, radius, mass, nl_start, nl_j,
+                          w_normal, w_offset, w_vel, kn_coef, hertz, gamma_n, force,
+                          wall_force, rec_first, rec_second, rec_force, rec_point,
+                          np.zeros(0, dtype=np.int64), np.zeros((0, 6)))
+    return r[0], r[1], r[2]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def frictionless_rows(i0, i1, pos, vel, radius, mass, nl_start, nl_j,
                       w_normal, w_offset, w_vel, kn_coef, hertz, gamma_n, force, wall_force,
-                      rec_first, rec_second, rec_force, rec_point):
-    """:func:`forces_frictionless` over the rows ``i0 <= i < i1`` only (as
-    :func:`frictional_rows`)."""
+                      rec_first, rec_second, rec_force, rec_point, far_j, far_f):
+    """:func:`forces_frictionless` over the rows ``i0 <= i < i1`` only (as, and written as,
+    :func:`frictional_rows`; ``far_f`` columns 3-5 unused)."""
     n_walls = w_offset.shape[0]
     record = rec_first.shape[0] > 0
     n_rec = 0
+    n_far = 0
     worst = 0.0
     worst_p = -1
-    for i in range(i0, i1):
+    for i in range(max(i0, 0), i1):
         ri = radius[i]
         mi = mass[i]
+        pix, piy, piz = pos[i, 0], pos[i, 1], pos[i, 2]
+        uix, uiy, uiz = vel[i, 0], vel[i, 1], vel[i, 2]
+        fix, fiy, fiz = force[i, 0], force[i, 1], force[i, 2]
         for k in range(nl_start[i], nl_start[i + 1]):
-            j = nl_j[k]
-            dx = pos[i, 0] - pos[j, 0]
-            dy = pos[i, 1] - pos[j, 1]
-            dz = pos[i, 2] - pos[j, 2]
+            jj = nl_j[k]
+            j = np.uint64(jj)
+            dx = pix - pos[j, 0]
+            dy = piy - pos[j, 1]
+            dz = piz - pos[j, 2]
             rj = radius[j]
             rsum = ri + rj
             d2 = dx * dx + dy * dy + dz * dz
@@ -345,50 +410,53 @@ def frictionless_rows(i0, i1, pos, vel, radius, mass, nl_start, nl_j,
             mj = mass[j]
             r_ij = ri * rj / rsum
             m_ij = mi * mj / (mi + mj)
-            vn = ((vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny
-                  + (vel[i, 2] - vel[j, 2]) * nz)
+            vn = ((uix - vel[j, 0]) * nx + (uiy - vel[j, 1]) * ny + (uiz - vel[j, 2]) * nz)
             fn = normal_elastic(kn_coef, hertz, r_ij, h) - gamma_n * m_ij * vn
             fx = fn * nx
             fy = fn * ny
             fz = fn * nz
-            force[i, 0] += fx
-            force[i, 1] += fy
-            force[i, 2] += fz
-            force[j, 0] -= fx
-            force[j, 1] -= fy
-            force[j, 2] -= fz
-            ratio = h / min(ri, rj)
-            if ratio > worst:
-                worst = ratio
-                worst_p = i
+            fix += fx
+            fiy += fy
+            fiz += fz
+            if jj < i1:
+                force[j, 0] -= fx
+                force[j, 1] -= fy
+                force[j, 2] -= fz
+            else:
+                far_j[n_far] = jj
+                far_f[n_far, 0] = fx
+                far_f[n_far, 1] = fy
+                far_f[n_far, 2] = fz
+                n_far += 1
+            worst, worst_p = _worst_overlap(h, min(ri, rj), i, worst, worst_p)
             if record:
                 li = -(ri - 0.5 * h)
                 rec_first[n_rec] = i
-                rec_second[n_rec] = j
+                rec_second[n_rec] = nl_j[k]
                 rec_force[n_rec, 0] = fx
                 rec_force[n_rec, 1] = fy
                 rec_force[n_rec, 2] = fz
-                rec_point[n_rec, 0] = pos[i, 0] + li * nx
-                rec_point[n_rec, 1] = pos[i, 1] + li * ny
-                rec_point[n_rec, 2] = pos[i, 2] + li * nz
+                rec_point[n_rec, 0] = pix + li * nx
+                rec_point[n_rec, 1] = piy + li * ny
+                rec_point[n_rec, 2] = piz + li * nz
                 n_rec += 1
         for w in range(n_walls):
             nx = w_normal[w, 0]
             ny = w_normal[w, 1]
             nz = w_normal[w, 2]
-            dist = pos[i, 0] * nx + pos[i, 1] * ny + pos[i, 2] * nz - w_offset[w]
+            dist = pix * nx + piy * ny + piz * nz - w_offset[w]
             h = ri - dist
             if h <= 0.0:
                 continue
-            vn = ((vel[i, 0] - w_vel[w, 0]) * nx + (vel[i, 1] - w_vel[w, 1]) * ny
-                  + (vel[i, 2] - w_vel[w, 2]) * nz)
+            vn = ((uix - w_vel[w, 0]) * nx + (uiy - w_vel[w, 1]) * ny
+                  + (uiz - w_vel[w, 2]) * nz)
             fn = normal_elastic(kn_coef, hertz, ri, h) - gamma_n * mi * vn
             fx = fn * nx
             fy = fn * ny
             fz = fn * nz
-            force[i, 0] += fx
-            force[i, 1] += fy
-            force[i, 2] += fz
+            fix += fx
+            fiy += fy
+            fiz += fz
             wall_force[w, 0] -= fx
             wall_force[w, 1] -= fy
             wall_force[w, 2] -= fz
@@ -402,30 +470,49 @@ def frictionless_rows(i0, i1, pos, vel, radius, mass, nl_start, nl_j,
                 rec_force[n_rec, 0] = fx
                 rec_force[n_rec, 1] = fy
                 rec_force[n_rec, 2] = fz
-                rec_point[n_rec, 0] = pos[i, 0] - dist * nx
-                rec_point[n_rec, 1] = pos[i, 1] - dist * ny
-                rec_point[n_rec, 2] = pos[i, 2] - dist * nz
+                rec_point[n_rec, 0] = pix - dist * nx
+                rec_point[n_rec, 1] = piy - dist * ny
+                rec_point[n_rec, 2] = piz - dist * nz
                 n_rec += 1
-    return n_rec, worst, worst_p
+        force[i, 0] = fix
+        force[i, 1] = fiy
+        force[i, 2] = fiz
+    return n_rec, worst, worst_p, n_far
+
+
+@njit(cache=True)
+def far_capacity(nl_start, nl_j, blocks):
+    """The most pairs of one row block whose partner lies past the block (``j >=`` its end):
+    the room :func:`forces_blocks` needs per block in ``far_j``, ``far_f``."""
+    most = 0
+    for b in range(blocks.shape[0] - 1):
+        m = 0
+        for k in range(nl_start[blocks[b]], nl_start[blocks[b + 1]]):
+            if nl_j[k] >= blocks[b + 1]:
+                m += 1
+        most = max(most, m)
+    return most
 
 
 @njit(cache=True, parallel=True)
 def forces_blocks(frictional, blocks, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
                   w_normal, w_offset, w_vel, xi_wall,
                   kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt, update_history,
-                  force, torque, wall_force, acc_force, acc_torque, acc_wall, worst, worst_p):
-    """The contact forces of the row blocks ``blocks[b]:blocks[b+1]``, the blocks in parallel.
+                  force, torque, wall_force, acc_wall, far_j, far_f, n_far, worst, worst_p):
+    """Reset and fill ``force``, ``torque`` (N, 3) and ``wall_force`` (W, 3) with the contact
+    forces, the row blocks ``blocks[b]:blocks[b+1]`` in parallel.
 
-    Race-free scatter: a row adds its pairs' forces to i and to j > i, so two blocks may add
-    to the same particle; each block therefore has its own accumulators: block 0 ``force``,
-    ``torque`` (N, 3) and ``wall_force`` (W, 3) themselves, block b > 0 ``acc_force[b-1]``,
-    ``acc_torque[b-1]`` (``acc_torque`` may be (B-1, 0, 3) when frictionless) and
-    ``acc_wall[b-1]``. A block zeroes its accumulators from its first row on (it touches no
-    particle before it). Each block's largest overlap ratio and its particle go to
-    ``worst[b]``, ``worst_p[b]``. Then, in block order, the other blocks' wall forces are
-    added to ``wall_force``; the particles' sums are left to :func:`add_blocks`, which the
-    corrector calls per particle. The history is advanced as in the serial kernels (each
-    pair and wall contact belongs to one row, so to one block). Returns
+    Race-free scatter: a row adds its pair's force to i and its reaction to j > i. Each
+    block first zeroes and then fills its own particles only (its rows and their partners
+    inside the block); the reactions on particles past the block go to the block's own list
+    ``far_j[b]``, ``far_f[b]`` (``n_far[b]`` of them, room from :func:`far_capacity`) and its
+    wall forces to ``acc_wall[b]`` (B, W, 3). Then, serially and in block order, the lists
+    are subtracted from their particles and the wall forces summed. So every sum is taken in
+    an order fixed by the list and the blocks: the same bits on every run with the same
+    blocks, the serial sums up to their order. ``acc_torque`` is not needed when
+    frictionless (``torque`` is left as it is). Each block's largest overlap ratio and its
+    particle go to ``worst[b]``, ``worst_p[b]``. The history is advanced as in the serial
+    kernels (each pair and wall contact belongs to one row, so to one block). Returns
     ``(max_overlap_ratio, particle)`` as the serial kernels do.
     """
     nb = blocks.shape[0] - 1
@@ -433,35 +520,44 @@ def forces_blocks(frictional, blocks, pos, vel, omega, radius, mass, nl_start, n
     no_vec = np.zeros((0, 3))
     for b in prange(nb):
         i0 = blocks[b]
-        f = force if b == 0 else acc_force[b - 1]
-        t = torque if b == 0 else acc_torque[b - 1]
-        wf = wall_force if b == 0 else acc_wall[b - 1]
-        for i in range(i0, f.shape[0]):
+        i1 = blocks[b + 1]
+        for i in range(i0, i1):
             for d in range(3):
-                f[i, d] = 0.0
+                force[i, d] = 0.0
         if frictional:
-            for i in range(i0, t.shape[0]):
+            for i in range(i0, i1):
                 for d in range(3):
-                    t[i, d] = 0.0
+                    torque[i, d] = 0.0
+        wf = acc_wall[b]
         for w in range(wf.shape[0]):
             for d in range(3):
                 wf[w, d] = 0.0
         if frictional:
-            r = frictional_rows(i0, blocks[b + 1], pos, vel, omega, radius, mass, nl_start,
+            r = frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start,
                                 nl_j, xi_pair, w_normal, w_offset, w_vel, xi_wall,
                                 kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt,
-                                f, t, wf, update_history, no_int, no_int, no_vec, no_vec, no_vec)
+                                force, torque, wf, update_history, no_int, no_int, no_vec,
+                                no_vec, no_vec, far_j[b], far_f[b])
         else:
-            r = frictionless_rows(i0, blocks[b + 1], pos, vel, radius, mass, nl_start, nl_j,
-                                  w_normal, w_offset, w_vel, kn_coef, hertz, gamma_n, f, wf,
-                                  no_int, no_int, no_vec, no_vec)
+            r = frictionless_rows(i0, i1, pos, vel, radius, mass, nl_start, nl_j,
+                                  w_normal, w_offset, w_vel, kn_coef, hertz, gamma_n, force,
+                                  wf, no_int, no_int, no_vec, no_vec, far_j[b], far_f[b])
         worst[b] = r[1]
         worst_p[b] = r[2]
+        n_far[b] = r[3]
+    for b in range(nb):
+        for e in range(n_far[b]):
+            j = far_j[b, e]
+            for d in range(3):
+                force[j, d] -= far_f[b, e, d]
+            if frictional:
+                for d in range(3):
+                    torque[j, d] -= far_f[b, e, 3 + d]
     for w in range(wall_force.shape[0]):
         for d in range(3):
-            s = wall_force[w, d]
+            s = acc_wall[0, w, d]
             for b in range(1, nb):
-                s += acc_wall[b - 1, w, d]
+                s += acc_wall[b, w, d]
             wall_force[w, d] = s
     best = 0.0
     best_p = -1
@@ -470,18 +566,3 @@ def forces_blocks(frictional, blocks, pos, vel, omega, radius, mass, nl_start, n
             best = worst[b]
             best_p = worst_p[b]
     return best, best_p
-
-
-@njit(cache=True)
-def add_blocks(i0, i1, blocks, acc, out):
-    """``out[i] += acc[b-1, i]`` for ``i0 <= i < i1`` and the blocks b > 0 that reach i (those
-    starting at or before i, see :func:`forces_blocks`), in block order: block 0's part is
-    already in ``out``."""
-    nb = blocks.shape[0] - 1
-    for i in range(i0, i1):
-        for d in range(3):
-            s = out[i, d]
-            for b in range(1, nb):
-                if blocks[b] <= i:
-                    s += acc[b - 1, i, d]
-            out[i, d] = s

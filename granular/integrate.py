@@ -22,9 +22,9 @@ rebuild, sampling and bookkeeping between calls.
 import numpy as np
 from numba import njit, prange
 
-from .contact import add_blocks, forces_blocks, forces_frictional, forces_frictionless
-from .neighbours import past_half_skin
-from .parallel import even_blocks, row_blocks
+from .contact import far_capacity, forces_blocks, forces_frictional, forces_frictionless
+from .neighbours import build, carry_history, past_half_skin
+from .parallel import row_blocks
 from .timestep import GEAR5_CORRECTOR
 
 GEAR5, VERLET = 0, 1
@@ -134,12 +134,11 @@ def _kick_with(v, a, force, inv_mass, gravity, dt):
 
 
 @njit(cache=True)
-def _energy_and_rebuild(pos, vel, omega, mass, inertia, nl_ref, dt, skin):
-    """Twice the kinetic energy, summed in particle order as :func:`kinetic_energy` does,
-    and whether a particle may pass half the skin within the next step
-    (:func:`granular.neighbours.needs_rebuild`), in one pass."""
+def _energy_and_rebuild(e, pos, vel, omega, mass, inertia, nl_ref, dt, skin):
+    """``e`` plus twice the kinetic energy, summed on in particle order as
+    :func:`kinetic_energy` does, and whether a particle may pass half the skin within the
+    next step (:func:`granular.neighbours.needs_rebuild`), in one pass."""
     half = 0.5 * skin
-    e = 0.0
     rebuild = False
     for i in range(vel.shape[0]):
         e += mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
@@ -152,28 +151,75 @@ def _energy_and_rebuild(pos, vel, omega, mass, inertia, nl_ref, dt, skin):
 
 
 @njit(cache=True)
-def _finish_rows(i0, i1, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
+def _energy(e, vel, omega, mass, inertia):
+    """``e`` plus twice the kinetic energy, summed on in particle order as
+    :func:`kinetic_energy` does."""
+    for i in range(vel.shape[0]):
+        e += mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
+        e += inertia[i] * (omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2)
+    return e
+
+
+@njit(cache=True)
+def _moved_past(pos, nl_ref, half):
+    """Whether a particle is ``half`` (m) or more from where the list was built."""
+    lim = half * half * (1.0 - 1e-9)     # a margin far above rounding: never late
+    for i in range(pos.shape[0]):
+        dx = pos[i, 0] - nl_ref[i, 0]
+        dy = pos[i, 1] - nl_ref[i, 1]
+        dz = pos[i, 2] - nl_ref[i, 2]
+        if dx * dx + dy * dy + dz * dz >= lim:
+            return True
+    return False
+
+
+CHUNK = 256
+"""Particles per chunk of the fused second half-step: the corrector, the kinetic energy and
+the next predictor of 256 particles (about 70 kB of state) run one after the other while the
+chunk is in cache, so the state is streamed from memory once a step instead of twice."""
+
+
+@njit(cache=True)
+def _finish_rows(i0, i1, scheme, frictional, predict, dt, pos, vel, acc, d3, d4, d5,
                  omega, alpha, o3, o4, o5, force, torque, inv_mass, inv_inertia, gravity,
                  mass, inertia, nl_ref, skin):
-    """The second half of a step for particles ``i0 <= i < i1`` (their slices), with the
-    per-step checks: Gear-5's corrector with the new accelerations ``F/m + g`` (and
-    ``T/I``), or Verlet's new accelerations and second kick; then their part of the kinetic
-    energy and of the rebuild test (:func:`_energy_and_rebuild`). Returns ``(e, rebuild)``,
-    ``e`` twice their kinetic energy (J)."""
-    r = slice(i0, i1)
+    """The second half of a step for particles ``i0 <= i < i1``, with the per-step checks,
+    chunk by chunk (:data:`CHUNK`): Gear-5's corrector with the new accelerations
+    ``F/m + g`` (and ``T/I``), or Verlet's new accelerations and second kick; their part of
+    the kinetic energy; then, with ``predict``, already the first half of the next step
+    (:func:`_predict_rows`) and the rebuild test on those predicted positions (the list
+    must hold at the next force evaluation: a particle half the skin from where the list
+    was built); else the rebuild test of the corrected state with its look-ahead
+    (:func:`granular.neighbours.needs_rebuild`). Returns ``(e, rebuild)``, ``e`` twice
+    their kinetic energy (J), summed in particle order."""
     no_gravity = np.zeros(3)
-    if scheme == GEAR5:
-        _gear_correct(pos[r], vel[r], acc[r], d3[r], d4[r], d5[r], force[r], inv_mass[r],
-                      gravity, dt)
-        if frictional:
-            _gear_correct(pos[0:0], omega[r], alpha[r], o3[r], o4[r], o5[r], torque[r],
-                          inv_inertia[r], no_gravity, dt)
-    else:
-        _kick_with(vel[r], acc[r], force[r], inv_mass[r], gravity, dt)
-        if frictional:
-            _kick_with(omega[r], alpha[r], torque[r], inv_inertia[r], no_gravity, dt)
-    return _energy_and_rebuild(pos[r], vel[r], omega[r], mass[r], inertia[r], nl_ref[r],
-                               dt, skin)
+    half = 0.5 * skin
+    e = 0.0
+    rebuild = False
+    for c0 in range(i0, i1, CHUNK):
+        c1 = min(c0 + CHUNK, i1)
+        r = slice(c0, c1)
+        if scheme == GEAR5:
+            _gear_correct(pos[r], vel[r], acc[r], d3[r], d4[r], d5[r], force[r],
+                          inv_mass[r], gravity, dt)
+            if frictional:
+                _gear_correct(pos[0:0], omega[r], alpha[r], o3[r], o4[r], o5[r], torque[r],
+                              inv_inertia[r], no_gravity, dt)
+        else:
+            _kick_with(vel[r], acc[r], force[r], inv_mass[r], gravity, dt)
+            if frictional:
+                _kick_with(omega[r], alpha[r], torque[r], inv_inertia[r], no_gravity, dt)
+        if predict:
+            e = _energy(e, vel[r], omega[r], mass[r], inertia[r])
+            _predict_rows(c0, c1, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
+                          omega, alpha, o3, o4, o5)
+            if not rebuild:
+                rebuild = _moved_past(pos[r], nl_ref[r], half)
+        else:
+            e, moved = _energy_and_rebuild(e, pos[r], vel[r], omega[r], mass[r], inertia[r],
+                                           nl_ref[r], dt, skin)
+            rebuild = rebuild or moved
+    return e, rebuild
 
 
 @njit(cache=True, parallel=True)
@@ -186,23 +232,16 @@ def _predict_blocks(parts, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
 
 
 @njit(cache=True, parallel=True)
-def _finish_blocks(parts, rows, acc_force, acc_torque, scheme, frictional, dt,
+def _finish_blocks(parts, scheme, frictional, predict, dt,
                    pos, vel, acc, d3, d4, d5, omega, alpha, o3, o4, o5, force, torque,
                    inv_mass, inv_inertia, gravity, mass, inertia, nl_ref, skin, e_b, rebuild_b):
-    """:func:`_finish_rows` over the particle blocks ``parts``, in parallel, each block first
-    summing its particles' forces and torques from the row blocks' accumulators
-    (:func:`granular.contact.add_blocks`). Returns ``(kinetic_energy, rebuild)``, the
-    blocks' energies added in block order."""
+    """:func:`_finish_rows` over the particle blocks ``parts``, in parallel. Returns
+    ``(kinetic_energy, rebuild)``, the blocks' energies added in block order."""
     nb = parts.shape[0] - 1
     for b in prange(nb):
-        i0 = parts[b]
-        i1 = parts[b + 1]
-        add_blocks(i0, i1, rows, acc_force, force)
-        if frictional:
-            add_blocks(i0, i1, rows, acc_torque, torque)
-        r = _finish_rows(i0, i1, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
-                         omega, alpha, o3, o4, o5, force, torque, inv_mass, inv_inertia,
-                         gravity, mass, inertia, nl_ref, skin)
+        r = _finish_rows(parts[b], parts[b + 1], scheme, frictional, predict, dt, pos, vel,
+                         acc, d3, d4, d5, omega, alpha, o3, o4, o5, force, torque, inv_mass,
+                         inv_inertia, gravity, mass, inertia, nl_ref, skin)
         e_b[b] = r[0]
         rebuild_b[b] = r[1]
     e = 0.0
@@ -211,6 +250,16 @@ def _finish_blocks(parts, rows, acc_force, acc_torque, scheme, frictional, dt,
         e += e_b[b]
         rebuild = rebuild or rebuild_b[b]
     return 0.5 * e, rebuild
+
+
+@njit(cache=True)
+def rebuild_list(pos, radius, skin, frictional, nl_start, nl_j, xi_pair):
+    """A new Verlet list at ``pos`` with the tangential history carried over (the Python
+    side's ``Engine._rebuild``): ``(nl_start, nl_j, xi_pair, nl_ref)``."""
+    start, nbr = build(pos, radius, skin, nl_j.shape[0] + nl_j.shape[0] // 8 + 64)
+    if frictional:
+        xi_pair = carry_history(nl_start, nl_j, xi_pair, start, nbr)
+    return start, nbr, xi_pair, pos.copy()
 
 
 @njit(cache=True)
@@ -304,11 +353,23 @@ def advance(n_steps, scheme, frictional, dt, step0,
 
     Wall ``w`` sits at ``w_offset0[w] + w_speed[w] * t`` with ``t = (step0 + k) dt`` the
     stage time, so a resumed run puts walls exactly where an uninterrupted one does. Returns
-    ``(steps_done, status, max_overlap_ratio, particle, kinetic_energy)`` (the ratio is the
-    largest over the steps done, or the offending step's for the guard); status is DONE,
-    REBUILD (list must be rebuilt before the next step), OVERLAP or NONFINITE (the guard:
-    the state is that after the offending step). ``wall_work[0]`` accumulates the work (J)
+    ``(steps_done, status, max_overlap_ratio, particle, kinetic_energy, nl_start, nl_j,
+    xi_pair, nl_ref, rebuilds)`` (the ratio is the largest over the steps done, or the
+    offending step's for the guard); status is DONE, OVERLAP or NONFINITE (the guard: the
+    state is that after the offending step; after NONFINITE the positions and velocities
+    may already be predicted for the next one). ``wall_work[0]`` accumulates the work (J)
     the moving walls do on the particles, ``-dt sum_w wall_force_w . v_w`` each step.
+
+    A step is: the first half-step (Gear-5 predictor, or Verlet's kick and drift), forces,
+    then in one pass the second half-step, the kinetic energy, and already the next step's
+    first half (:func:`_finish_rows`; not after the last step, nor after a guard stop, so
+    the state returned is always a corrected one). The Verlet list is rebuilt here, when
+    a particle has moved half the skin from where it was built (at the predicted positions
+    of the next force evaluation, or, after the last step, the look-ahead test of the
+    corrected state): the returned list, history and reference positions replace the
+    engine's, ``rebuilds`` counts them. Where in a run the list is rebuilt does not change
+    the results: the forces come from the pairs in contact, in row order, and every valid
+    list holds all of them.
 
     ``n_threads`` 1 runs the serial kernels; more run the parallel ones on that many fixed
     blocks (:mod:`granular.parallel`), the same result up to the order of summation.
@@ -316,62 +377,80 @@ def advance(n_steps, scheme, frictional, dt, step0,
     no_int = np.zeros(0, dtype=np.int64)   # no contact records while stepping
     no_vec = np.zeros((0, 3))
     n = pos.shape[0]
+    n_walls = w_offset.shape[0]
     parallel = n_threads > 1
-    if parallel:   # one block per thread, fixed by the list and the count: deterministic
-        rows = row_blocks(nl_start, w_offset.shape[0], n_threads)
-        parts = even_blocks(n, n_threads)
-        # each thread has its own forces (the first thread: force, torque, wall_force)
-        acc_force = np.empty((n_threads - 1, n, 3))
-        acc_torque = np.empty((n_threads - 1, n if frictional else 0, 3))
-        acc_wall = np.empty((n_threads - 1, w_offset.shape[0], 3))
-        worst_b = np.empty(n_threads)
-        worst_pb = np.empty(n_threads, dtype=np.int64)
-        e_b = np.empty(n_threads)
-        rebuild_b = np.empty(n_threads, dtype=np.bool_)
+    # one block per thread, fixed by the list and the count: deterministic. The row blocks of
+    # the forces are also the particle blocks of the integration, so a thread mostly works
+    # on the same particles throughout a step.
+    rows = row_blocks(nl_start, n_walls, n_threads)
+    far = far_capacity(nl_start, nl_j, rows) if parallel else 0
+    far_j = np.empty((n_threads, far), dtype=np.int64)
+    far_f = np.empty((n_threads, far, 6))
+    n_far = np.empty(n_threads, dtype=np.int64)
+    acc_wall = np.empty((n_threads, n_walls, 3))
+    worst_b = np.empty(n_threads)
+    worst_pb = np.empty(n_threads, dtype=np.int64)
+    e_b = np.empty(n_threads)
+    rebuild_b = np.empty(n_threads, dtype=np.bool_)
     worst = 0.0
     worst_p = -1
     peak = 0.0        # largest overlap ratio over all steps of this call
     ke = 0.0
+    rebuilds = 0
+    predicted = False
     for k in range(n_steps):
         t_next = (step0 + k + 1) * dt
-        for w in range(w_offset.shape[0]):
+        for w in range(n_walls):
             w_offset[w] = w_offset0[w] + w_speed[w] * t_next
+        if not predicted:
+            if parallel:
+                _predict_blocks(rows, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
+                                omega, alpha, o3, o4, o5)
+            else:
+                _predict_rows(0, n, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
+                              omega, alpha, o3, o4, o5)
         if parallel:
-            _predict_blocks(parts, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
-                            omega, alpha, o3, o4, o5)
             worst, worst_p = forces_blocks(
                 frictional, rows, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
                 w_normal, w_offset, w_vel, xi_wall,
                 kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, dt, True,
-                force, torque, wall_force, acc_force, acc_torque, acc_wall, worst_b, worst_pb)
+                force, torque, wall_force, acc_wall, far_j, far_f, n_far, worst_b, worst_pb)
         else:
-            _predict_rows(0, n, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
-                          omega, alpha, o3, o4, o5)
             _, worst, worst_p = evaluate(
                 frictional, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
                 w_normal, w_offset, w_vel, xi_wall,
                 kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, dt, True,
                 force, torque, wall_force, no_int, no_int, no_vec, no_vec, no_vec)
-        for w in range(w_offset.shape[0]):
+        for w in range(n_walls):
             wall_work[0] -= dt * (wall_force[w, 0] * w_vel[w, 0] + wall_force[w, 1] * w_vel[w, 1]
                                   + wall_force[w, 2] * w_vel[w, 2])
-        # corrector (or second kick), kinetic energy and rebuild test in one pass
+        # corrector (or second kick), kinetic energy, next predictor and rebuild test in one pass
+        predicted = k + 1 < n_steps and not worst > max_overlap
         if parallel:
             ke, rebuild = _finish_blocks(
-                parts, rows, acc_force, acc_torque, scheme, frictional, dt, pos, vel, acc,
+                rows, scheme, frictional, predicted, dt, pos, vel, acc,
                 d3, d4, d5, omega, alpha, o3, o4, o5, force, torque, inv_mass, inv_inertia,
                 gravity, mass, inertia, nl_ref, skin, e_b, rebuild_b)
         else:
             e, rebuild = _finish_rows(
-                0, n, scheme, frictional, dt, pos, vel, acc, d3, d4, d5, omega, alpha,
-                o3, o4, o5, force, torque, inv_mass, inv_inertia, gravity, mass, inertia,
-                nl_ref, skin)
+                0, n, scheme, frictional, predicted, dt, pos, vel, acc, d3, d4, d5, omega,
+                alpha, o3, o4, o5, force, torque, inv_mass, inv_inertia, gravity, mass,
+                inertia, nl_ref, skin)
             ke = 0.5 * e
         peak = max(peak, worst)
         if not np.isfinite(ke):
-            return k + 1, NONFINITE, worst, worst_p, ke
+            return (k + 1, NONFINITE, worst, worst_p, ke, nl_start, nl_j, xi_pair, nl_ref,
+                    rebuilds)
         if worst > max_overlap:
-            return k + 1, OVERLAP, worst, worst_p, ke
+            return (k + 1, OVERLAP, worst, worst_p, ke, nl_start, nl_j, xi_pair, nl_ref,
+                    rebuilds)
         if rebuild:
-            return k + 1, REBUILD, peak, worst_p, ke
-    return n_steps, DONE, peak, worst_p, ke
+            nl_start, nl_j, xi_pair, nl_ref = rebuild_list(pos, radius, skin, frictional,
+                                                           nl_start, nl_j, xi_pair)
+            rebuilds += 1
+            rows = row_blocks(nl_start, n_walls, n_threads)
+            if parallel:
+                far = far_capacity(nl_start, nl_j, rows)
+                far_j = np.empty((n_threads, far), dtype=np.int64)
+                far_f = np.empty((n_threads, far, 6))
+    return n_steps, DONE, peak, worst_p, ke, nl_start, nl_j, xi_pair, nl_ref, rebuilds

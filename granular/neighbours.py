@@ -51,15 +51,15 @@ def build(pos, radius, skin, capacity=0):
         total *= dims[d]
     head = -np.ones(total, dtype=np.int64)
     nxt = np.empty(n, dtype=np.int64)
-    cid = np.empty((n, 3), dtype=np.int64)
+    cid = np.empty(n, dtype=np.int64)      # each particle's cell, (cx dims[1] + cy) dims[2] + cz
     for i in range(n):
         c = 0
         for d in range(3):
             k = int((pos[i, d] - lo[d]) / cell)
             if k >= dims[d]:
                 k = dims[d] - 1
-            cid[i, d] = k
-        c = (cid[i, 0] * dims[1] + cid[i, 1]) * dims[2] + cid[i, 2]
+            c = c * dims[d] + k
+        cid[i] = c
         nxt[i] = head[c]
         head[c] = i
     cap = capacity if capacity > 0 else 8 * n + 16
@@ -68,9 +68,12 @@ def build(pos, radius, skin, capacity=0):
     m = 0
     for i in range(n):
         nrow = 0
-        for a in range(max(cid[i, 0] - 1, 0), min(cid[i, 0] + 2, dims[0])):
-            for b in range(max(cid[i, 1] - 1, 0), min(cid[i, 1] + 2, dims[1])):
-                for e in range(max(cid[i, 2] - 1, 0), min(cid[i, 2] + 2, dims[2])):
+        cx = cid[i] // (dims[1] * dims[2])
+        cy = (cid[i] // dims[2]) % dims[1]
+        cz = cid[i] % dims[2]
+        for a in range(max(cx - 1, 0), min(cx + 2, dims[0])):
+            for b in range(max(cy - 1, 0), min(cy + 2, dims[1])):
+                for e in range(max(cz - 1, 0), min(cz + 2, dims[2])):
                     j = head[(a * dims[1] + b) * dims[2] + e]
                     while j >= 0:
                         if j > i:
@@ -99,7 +102,9 @@ def build(pos, radius, skin, capacity=0):
             nl_j[m + p] = row[p]
         m += nrow
         nl_start[i + 1] = m
-    return nl_start, nl_j[:m].copy()
+    if cap - m > m // 8 + 64:     # much room left: a tight copy (else the view keeps it)
+        return nl_start, nl_j[:m].copy()
+    return nl_start, nl_j[:m]
 
 
 @njit(cache=True)

@@ -63,13 +63,36 @@ def _from_environment():
     return 1
 
 
+# Threads are started and stopped three times a step (predictor, forces, corrector), a few
+# hundred microseconds apart. Numba's default TBB layer lets its workers sleep between the
+# regions, and waking them costs that much again on a virtual machine: 1.1-1.2x on 2 threads
+# at N = 32 000 on this project's 2-core machine. GNU OpenMP workers that spin a little before
+# they sleep (GOMP_SPINCOUNT) give 1.6-1.8x there, so that is the layer asked for when more
+# than one thread is requested and the user has not chosen one (NUMBA_THREADING_LAYER).
+SPINCOUNT = "30000000"
+
+
+def _prefer_openmp():
+    import numba
+    if os.environ.get("NUMBA_THREADING_LAYER") or numba.config.THREADING_LAYER != "default":
+        return
+    try:
+        from numba.np.ufunc import omppool  # noqa: F401
+    except ImportError:      # no OpenMP runtime: numba's default choice
+        return
+    os.environ.setdefault("GOMP_SPINCOUNT", SPINCOUNT)
+    numba.config.THREADING_LAYER = "omp"
+
+
 def threads():
     """The thread count the kernels use now (see the module docstring): the number of blocks
     the parallel kernels cut the work into, which alone sets their result. When it is above 1,
-    numba runs that many threads (at most its pool: more blocks than threads just queue)."""
+    numba runs that many threads (at most its pool: more blocks than threads just queue),
+    on the OpenMP layer unless ``NUMBA_THREADING_LAYER`` chooses (see :data:`SPINCOUNT`)."""
     import numba
     n = _requested if _requested is not None else _from_environment()
     if n > 1:
+        _prefer_openmp()     # before numba starts its threads; no effect once they run
         run = min(n, numba.config.NUMBA_NUM_THREADS)
         if run < n:
             log.debug("%d threads requested, numba's pool has %d (NUMBA_NUM_THREADS)", n, run)

@@ -308,7 +308,8 @@ class Engine:
         while self.step < end:
             target = min(end, (self.step // every + 1) * every)
             while self.step < target:
-                done, status, worst, p, ke = advance(
+                (done, status, worst, p, ke, self.nl_start, self.nl_j, self.xi_pair,
+                 self.nl_ref, rebuilt) = advance(
                     target - self.step, self.scheme, self.frictional, self.dt, self.step,
                     self.pos, self.vel, self.acc, self.d3, self.d4, self.d5,
                     self.omega, self.alpha, self.o3, self.o4, self.o5,
@@ -322,6 +323,7 @@ class Engine:
                 self.step += done
                 self.ke = ke
                 self.max_overlap_seen = max(self.max_overlap_seen, worst)
+                self.n_rebuilds += rebuilt      # advance rebuilds the list when it must
                 if status == REBUILD:
                     self._rebuild()
                 elif status in (OVERLAP, NONFINITE):
@@ -378,7 +380,7 @@ class Engine:
         The history is kept sparse: only its nonzero entries (most list pairs and wall slots
         are not in contact, their history is zero), with the list it belongs to (the arrays
         themselves: a rebuild replaces them, nothing changes them in place)."""
-        self.last_good = self.state()
+        self.last_good = self.state(copy_constants=False)
         pairs = np.flatnonzero(self.xi_pair.any(axis=1))
         xi_wall = self.xi_wall.reshape(-1, 3)
         walls = np.flatnonzero(xi_wall.any(axis=1))
@@ -479,11 +481,14 @@ class Engine:
         out[self.walls.index] = self.wall_force
         return out
 
-    def state(self):
-        """A copy of the particle state and stage time (dict of arrays)."""
+    def state(self, copy_constants=True):
+        """A copy of the particle state and stage time (dict of arrays). With
+        ``copy_constants`` False the radii and masses are the engine's own arrays (a run
+        never changes them): what the guard's last good state keeps."""
+        constant = (lambda a: a.copy()) if copy_constants else (lambda a: a)  # noqa: E731
         return dict(time=self.time, step=self.step, position=self.pos.copy(),
                     velocity=self.vel.copy(), angular_velocity=self.omega.copy(),
-                    radius=self.radius.copy(), mass=self.mass.copy(),
+                    radius=constant(self.radius), mass=constant(self.mass),
                     wall_labels=list(self.walls.labels),
                     wall_position=self.walls_position_now().copy(),
                     wall_velocity=self.w_vel.copy())
