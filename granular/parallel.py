@@ -11,13 +11,15 @@ The thread count is, in this order of precedence:
 One thread runs the serial kernels: the default (tests, CI, a plain ``granular run``) is the
 serial path, bit for bit the same as before the parallel kernels existed. More threads run
 the ``prange`` kernels of :mod:`granular.contact` and :mod:`granular.integrate`. Those are
-deterministic: the work is cut into one block per thread, fixed by the thread count and the
-neighbour list (not by the scheduler); each block sums its contact forces into its own
-accumulator ("each thread has its own force array": a half neighbour list scatters into j),
-and the accumulators, like the kinetic energy's partial sums, are added in block order. So a
-run with ``t`` threads gives the same bits every time, and differs from the serial run only
-by the order of floating-point summation (about 1e-16 relative per step; a long chaotic run
-then drifts apart, as any change of summation order makes it do).
+deterministic: the work is cut into one block of neighbour-list rows (particles) per
+thread, balanced by their pairs and fixed by the thread count and the list (not by the
+scheduler). A block writes the forces of its own particles only: a pair whose partner j lies
+in a later block is listed with its reaction (a half neighbour list scatters into j), and
+those lists are added in block order after the blocks finish; the kinetic energy's partial
+sums and the wall forces likewise. So a run with ``t`` threads gives the same bits every
+time, and differs from the serial run only by the order of floating-point summation (about
+1e-16 relative per step; a long chaotic run then drifts apart, as any change of summation
+order makes it do). Settle and compaction datasets record the count (``kernel_threads``).
 
 The count is the number of blocks, so a given setting gives the same bits on any machine;
 numba runs at most its pool size of threads (``numba.config.NUMBA_NUM_THREADS``, the number

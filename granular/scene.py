@@ -32,6 +32,8 @@ import numpy as np
 import yaml
 from scipy.spatial import cKDTree
 
+from .timestep import default_dt_fraction
+
 WALL_LABELS = ("x_min", "x_max", "y_min", "y_max", "z_min", "z_max")
 _EXPLICIT_ARRAYS = ("position", "velocity", "radius", "angular_velocity")
 
@@ -134,14 +136,22 @@ class Box:
 @dataclass(frozen=True)
 class Integrator:
     """Time integration: scheme 'gear5' or 'verlet'; dt in s or 'auto'; dt_fraction of the
-    shortest contact period used when dt is 'auto'; max_impact_velocity (m/s) for the Hertz
+    shortest contact period used when dt is 'auto', None for the scheme's
+    :data:`granular.timestep.DEFAULT_DT_FRACTION` (:attr:`auto_fraction`); max_impact_velocity (m/s) for the Hertz
     auto dt, None = estimated by the engine; skin (m) of the Verlet list, None = engine default."""
 
     scheme: str
     dt: float | str
-    dt_fraction: float
+    dt_fraction: float | None
     max_impact_velocity: float | None
     skin: float | None
+
+    @property
+    def auto_fraction(self) -> float:
+        """The fraction of the contact period ``dt: auto`` takes: dt_fraction, else the
+        scheme's default (kept apart so that a scene updated to another scheme gets that
+        scheme's default)."""
+        return default_dt_fraction(self.scheme) if self.dt_fraction is None else self.dt_fraction
 
 
 @dataclass(frozen=True)
@@ -170,9 +180,12 @@ class Compact:
 
 @dataclass(frozen=True)
 class Guard:
-    """Run guard: an overlap above max_overlap_fraction of the smaller radius stops the run."""
+    """Run guard: an overlap above max_overlap_fraction of the smaller radius stops the run,
+    and so does a rise of the mechanical energy less the walls' work above max_energy_jump of
+    the largest kinetic + elastic energy (None: no energy guard)."""
 
     max_overlap_fraction: float
+    max_energy_jump: float | None
 
 
 @dataclass(frozen=True)
@@ -404,7 +417,7 @@ def _build(d: dict) -> Scene:
         integrator=Integrator(
             scheme=i["scheme"],
             dt=i["dt"] if i["dt"] == "auto" else float(i["dt"]),
-            dt_fraction=float(i["dt_fraction"]),
+            dt_fraction=_opt(i["dt_fraction"]),
             max_impact_velocity=_opt(i["max_impact_velocity"]),
             skin=_opt(i["skin"]),
         ),
@@ -416,7 +429,7 @@ def _build(d: dict) -> Scene:
             snapshot_times=tuple(map(float, s["snapshot_times"])),
         ),
         compact=Compact(k["wall"], float(k["velocity"]), float(k["duration"]), float(k["sample_interval"])),
-        guard=Guard(float(d["guard"]["max_overlap_fraction"])),
+        guard=Guard(float(d["guard"]["max_overlap_fraction"]), _opt(d["guard"]["max_energy_jump"])),
         checkpoint=Checkpoint(_opt(d["checkpoint"]["interval"])),
     )
 

@@ -12,6 +12,7 @@ that it touches the outermost particle, and drives it at ``compact.velocity``.
 """
 
 import logging
+import math
 import time as _time
 from dataclasses import dataclass, field
 
@@ -22,7 +23,7 @@ from .contact import count_contacts
 from .integrate import (DONE, NONFINITE, OVERLAP, REBUILD, SCHEMES, advance, elastic_energy,
                         evaluate, kinetic_energy)
 from .scene import WALL_LABELS
-from .timestep import choose_dt, law_coefficients, time_scales
+from .timestep import auto_dt, choose_dt, law_coefficients, time_scales
 
 log = logging.getLogger("granular")
 
@@ -30,10 +31,6 @@ _AXIS = {"x": 0, "y": 1, "z": 2}
 _DEFAULT_SKIN = 0.3   # of the largest radius: fewer rebuilds while particles fall fast
 
 ENERGY = 4            # guard status of an energy jump (checked here at samples, not in advance)
-DEFAULT_MAX_ENERGY_JUMP = 0.1
-"""Energy guard when the scene sets no ``guard.max_energy_jump``: a run stops when its
-mechanical energy less the work of the moving walls rises above its running minimum by more
-than this fraction of the largest kinetic + elastic energy seen (:meth:`Engine.energies`)."""
 
 
 class SimulationError(RuntimeError):
@@ -122,20 +119,24 @@ class Engine:
     ``contact_first``, ``contact_second``, ``tangential_displacement`` (the contacts of a
     saved state, walls as ``-1-wall_index``) whose history is restored.
 
+    ``dt`` None takes the scene's (:func:`granular.timestep.choose_dt`); with ``align`` (s)
+    an ``auto`` step is shortened to the next whole fraction of that interval.
+
     The guard stops a run with :class:`InstabilityError` on non-finite values, on an overlap
     above ``guard.max_overlap_fraction`` (both checked every step), or on an energy jump
     with no source (checked at every sample): the mechanical energy less the work of the
     moving walls, ``E - W`` (:meth:`energies`), rising above its running minimum by more
     than ``max_energy_jump`` times the largest kinetic + elastic energy seen so far
-    (``max_energy_jump``: the argument, else the scene's ``guard.max_energy_jump``, else
-    :data:`DEFAULT_MAX_ENERGY_JUMP`; ``inf``, or a scene value null, disables it). Gravity
+    (``max_energy_jump``: the argument, else the scene's ``guard.max_energy_jump``, 0.1 by
+    default; ``inf``, or a scene value null, disables it). Gravity
     is inside E and the walls' work is subtracted, so only the integration can make
     ``E - W`` grow; damping and friction make it fall. The error carries the last good
     sample's full state (contacts included), and the engine is rewound to it (its Gear
     derivatives are not: it is not meant to run on).
     """
 
-    def __init__(self, scene, particles, walls=None, dt=None, max_energy_jump=None):
+    def __init__(self, scene, particles, walls=None, dt=None, max_energy_jump=None,
+                 align=None):
         self.scene = scene
         self.walls = walls if walls is not None else Walls.of_scene(scene)
         c = lambda a: np.ascontiguousarray(a, dtype=float)   # noqa: E731
@@ -156,6 +157,10 @@ class Engine:
         self.hertz = scene.contact.alpha == 1.5
         if dt is None:
             dt, self.time_scales = choose_dt(scene, self.pos, self.vel, self.radius, self.mass)
+            if align is not None and scene.integrator.dt == "auto":
+                # a whole number of steps per sample: samples, snapshots and the end of a
+                # stage fall on their nominal times (the step only gets smaller)
+                dt = align / math.ceil(align / dt * (1.0 - 1e-12))
         self.dt = float(dt)
         self.skin = (scene.integrator.skin if scene.integrator.skin is not None
                      else _DEFAULT_SKIN * float(self.radius.max()))
@@ -164,7 +169,7 @@ class Engine:
         self.n_rebuilds = 0
         self.max_overlap_seen = 0.0   # largest overlap / smaller radius met so far
         if max_energy_jump is None:
-            max_energy_jump = getattr(scene.guard, "max_energy_jump", DEFAULT_MAX_ENERGY_JUMP)
+            max_energy_jump = scene.guard.max_energy_jump
         self.max_energy_jump = np.inf if max_energy_jump is None else float(max_energy_jump)
         self.wall_work = np.zeros(1)  # J done by the moving walls on the particles this stage
         self.max_energy_growth = 0.0  # largest (E - W - running min) / energy scale so far
@@ -260,8 +265,14 @@ class Engine:
         """Add (or move) wall ``label`` so that it touches the outermost particle, moving at
         ``velocity_along_axis`` (m/s, signed along its axis); stage time restarts at 0."""
         ax = _AXIS[label[0]]
-        touch = ((self.pos[:, ax] + self.radius).max() if label.endswith("max")
-                 else (self.pos[:, ax] - self.radius).min())
+        top = label.endswith("max")
+        x = self.pos[:, ax]
+        touch = (x + self.radius).max() if top else (x - self.radius).min()
+        # the overlap the kernels compute, R - |x - wall|, must not come out a rounding error
+        # above zero: at h > 0 the dashpot would already push with gamma m v_n
+        away = np.inf if top else -np.inf
+        while (self.radius - ((touch - x) if top else (x - touch))).max() > 0.0:
+            touch = np.nextafter(touch, away)
         labels = list(self.walls.labels)
         position = list(self.walls_position_now())
         velocity = list(self.walls.velocity)
@@ -438,7 +449,7 @@ class Engine:
         try:
             ts = time_scales(self.scene, self.last_good["position"], self.last_good["velocity"],
                              self.radius, self.mass)
-            auto = min(self.scene.integrator.dt_fraction * ts.contact_period, 0.5 * ts.bound)
+            auto = auto_dt(self.scene, ts)
             suggest = min(suggest, auto)
             hint = (f"; dt: auto gives {auto:.3g} s, the {self.scene.integrator.scheme} "
                     f"stability bound of the stiffest single contact is {ts.bound:.3g} s")
@@ -464,15 +475,22 @@ class Engine:
         """The contacts of the current state: dict of ``contact_first``, ``contact_second``
         (wall as ``-1-wall_index`` of the six labels), ``contact_force`` (on first, N),
         ``contact_point`` (m), ``tangential_displacement`` (m). Leaves the state unchanged."""
+        return self._contacts_and_walls()[0]
+
+    def _contacts_and_walls(self):
+        """:meth:`contacts` and the force on each of the six walls (6, 3) from the same
+        evaluation at the current state."""
         force, torque, wall_force = self.force.copy(), self.torque.copy(), self.wall_force.copy()
         (first, second, f, point, xi), n_rec, _, _ = self._evaluate(record=True)
+        on_walls = np.zeros((len(WALL_LABELS), 3))
+        on_walls[self.walls.index] = self.wall_force
         self.force[:], self.torque[:], self.wall_force[:] = force, torque, wall_force
         second = second[:n_rec].copy()
         wall = second < 0
         second[wall] = -1 - self.walls.index[-1 - second[wall]]
         return dict(contact_first=first[:n_rec], contact_second=second,
                     contact_force=f[:n_rec], contact_point=point[:n_rec],
-                    tangential_displacement=xi[:n_rec])
+                    tangential_displacement=xi[:n_rec]), on_walls
 
     def wall_forces(self):
         """Force (N) the particles exert on each of the six walls, shape (6, 3); zero for a
@@ -494,10 +512,13 @@ class Engine:
                     wall_velocity=self.w_vel.copy())
 
     def full_state(self):
-        """:meth:`state` with the contacts and wall forces of the current state."""
+        """:meth:`state` with the contacts and wall forces of the current state, both from one
+        force evaluation at it (so Eq. 1 and Eq. 2 see the same forces; a step's own
+        evaluation is at Gear-5's predicted state)."""
         s = self.state()
-        s.update(self.contacts())
-        s["wall_force"] = self.wall_forces()
+        contacts, on_walls = self._contacts_and_walls()
+        s.update(contacts)
+        s["wall_force"] = on_walls
         return s
 
 
@@ -541,7 +562,7 @@ def settle(scene, particles=None, progress_every=5.0, checkpoint=None):
                  zip(saved["snap_req"], saved["snap_time"], saved["snap_pos"])}
     else:
         particles = generate.particles(scene) if particles is None else particles
-        eng = Engine(scene, particles)
+        eng = Engine(scene, particles, align=s.sample_interval)
         times, kes = [0.0], [eng.ke]
         snaps = {t: (0.0, eng.pos.copy()) for t in pending if t <= 0.0}
     win = max(1, int(round(s.window / s.sample_interval)))
@@ -602,7 +623,7 @@ def compact(scene, state, progress_every=5.0, checkpoint=None):
         eng = restore_engine(scene, resumed[0])
         rows = {k: list(resumed[1][k]) for k in keys}
     else:
-        eng = Engine(scene, state, walls_of_state(state))
+        eng = Engine(scene, state, walls_of_state(state), align=c.sample_interval)
         eng.place_wall(c.wall, c.velocity)
         rows = {k: [] for k in keys}
     prog = Progress("compact", eng.n, c.duration, progress_every)
@@ -632,7 +653,7 @@ def compact(scene, state, progress_every=5.0, checkpoint=None):
 def trajectory(scene, particles, duration, interval, progress_every=5.0):
     """Run a (hand-made) scene for ``duration`` (s), keeping the full state every
     ``interval`` (s), the first at t = 0. Returns ``(list of states, dt)``."""
-    eng = Engine(scene, particles)
+    eng = Engine(scene, particles, align=interval)
     frames = [eng.full_state()]
     prog = Progress("trajectory", eng.n, duration, progress_every)
     eng.run(duration, interval, lambda e: frames.append(e.full_state()), prog)

@@ -10,6 +10,7 @@ import os
 
 from . import datasets, generate, simulate
 from .parallel import set_threads  # noqa: F401  a rule script's stages.set_threads(snakemake.threads)
+from .parallel import threads
 
 # The scene sections each stage depends on (its dataset id hashes exactly these).
 STAGE_SECTIONS = {
@@ -27,6 +28,12 @@ def parameters(scene, stage, **extra):
     p = {k: m[k] for k in STAGE_SECTIONS[stage]}
     p.update(extra)
     return p
+
+
+def _threads_noted(ds):
+    """``ds`` with the kernels' thread count as the attribute ``kernel_threads``: runs on
+    different counts differ by the order of floating-point summation (granular.parallel)."""
+    return ds.assign_attrs(kernel_threads=threads())
 
 
 def _lastgood_path(out):
@@ -101,7 +108,7 @@ def run_settle(scene, out, initial=None, progress_every=5.0):
     return _checkpointed(
         scene, "settle", out, parents,
         lambda ck: simulate.settle(scene, particles, progress_every, ck),
-        lambda result: datasets.write(datasets.settle_dataset(result), out, "settle",
+        lambda result: datasets.write(_threads_noted(datasets.settle_dataset(result)), out, "settle",
                                       parameters(scene, "settle"), parents,
                                       title=f"{scene.name}: settled state"))
 
@@ -112,7 +119,7 @@ def run_compact(scene, settled, out, progress_every=5.0):
     return _checkpointed(
         scene, "compact", out, (pid,),
         lambda ck: simulate.compact(scene, state, progress_every, ck),
-        lambda result: datasets.write(datasets.compaction_dataset(result), out, "compact",
+        lambda result: datasets.write(_threads_noted(datasets.compaction_dataset(result)), out, "compact",
                                       parameters(scene, "compact"), (pid,),
                                       title=f"{scene.name}: compaction by the moving wall"))
 
@@ -128,7 +135,7 @@ def run_trajectory(scene, out, duration, interval, initial=None, progress_every=
                                                     progress_every))
     ds = datasets.trajectory_dataset(frames)
     ds["dt"] = ((), dt, {"units": "s", "long_name": "time step"})
-    return datasets.write(ds, out, "trajectory",
+    return datasets.write(_threads_noted(ds), out, "trajectory",
                           parameters(scene, "trajectory", duration=duration, interval=interval),
                           parents, title=f"{scene.name}: trajectory")
 

@@ -9,8 +9,15 @@ The stability bound is derived, not quoted: for each contact mode (normal; tange
 sphere's rolling inertia) the one-step map of the scheme applied to ``x'' = -w^2 x - 2 zeta w x'``
 is built as a matrix and its spectral radius kept <= 1 (:func:`stability_limit`). This gives
 the Gear-5 values of REFERENCE.md (w dt ~ 0.31 undamped, ~0.5 at zeta = 0.1) and 2 for
-undamped velocity Verlet. The stiffest single contact sets the bound; dense packings lower it
-somewhat (Otsubo et al. 2017), which the ``auto`` fraction leaves room for.
+undamped velocity Verlet. The stiffest single contact sets the bound of an explicit dt
+(above it a run is certainly unstable). A dense packing lowers it (Otsubo et al. 2017): a
+particle pressed by Z contacts whose partners move against it feels Z springs and Z dashpots,
+so the fastest collective mode has ``w^2`` and damping rate Z times a single contact's
+(Gershgorin's bound on the packing's stiffness and damping matrices), i.e. frequency
+``sqrt(Z) w`` and damping ratio ``sqrt(Z) zeta``. ``dt: auto`` keeps below that
+:attr:`TimeScales.packing_bound` with ``Z =`` :data:`COORDINATION`; it matters most for
+heavily damped contacts, whose rates add (for large ``zeta`` Gear-5 needs ``gamma dt < 0.163``
+on the packing's summed rate, not on one contact's).
 """
 
 from dataclasses import dataclass
@@ -21,6 +28,31 @@ import numpy as np
 
 GEAR5_CORRECTOR = (3.0 / 16.0, 251.0 / 360.0, 1.0, 11.0 / 18.0, 1.0 / 6.0, 1.0 / 60.0)
 """Gear's corrector for a 2nd-order equation with velocity-dependent forces (Allen & Tildesley, App. E)."""
+
+
+COORDINATION = 6
+"""Contacts per particle of the packing bound: the isostatic coordination of frictionless
+spheres, about that of the settled packings here (3.3 contacts a particle counted once, i.e.
+6.6 a particle). With 6 the bound sits just above 0.04 of the contact period for the paper's
+damping, where the paper compaction of ``results/studies/error_vs_runtime.md`` is stable; it
+goes unstable at about twice that."""
+
+DEFAULT_DT_FRACTION = {"gear5": 0.04, "verlet": 0.01}
+"""``integrator.dt_fraction`` when the scene leaves it out (null): the study's recommendation
+(``results/studies/error_vs_runtime.md``): the largest tested fraction of the contact period
+that keeps the Hooke restitution, the contact time and the compaction's sigma_33 within 0.5 %
+of the closed form or the converged run, for each scheme (Gear-5 is second-order and
+more accurate at equal dt on the smooth Hooke case; Verlet's restitution error is first
+order in dt, 0.4 % at 0.01)."""
+
+
+def default_dt_fraction(scheme):
+    """:data:`DEFAULT_DT_FRACTION` of ``scheme`` ('gear5' or 'verlet')."""
+    try:
+        return DEFAULT_DT_FRACTION[scheme]
+    except KeyError:
+        raise ValueError(f"unknown integrator scheme {scheme!r}; expected one of "
+                         f"{', '.join(DEFAULT_DT_FRACTION)}") from None
 
 
 class TimeStepError(ValueError):
@@ -56,7 +88,10 @@ def stability_limit(scheme, zeta):
     """Largest ``w dt`` for which ``scheme`` is stable on a damped oscillator of ratio ``zeta``."""
     def stable(w):
         return np.abs(np.linalg.eigvals(_one_step_matrix(scheme, w, zeta))).max() <= 1.0 + 1e-12
-    lo, w = 0.0, 1e-3
+    # the limit falls like 1/zeta for heavy damping: start far below any (1e-3 / (1 + zeta))
+    lo, w = 0.0, 1e-3 / (1.0 + zeta)
+    if not stable(w):
+        raise ValueError(f"{scheme} is unstable for w dt = {w:.3g} at damping ratio {zeta:g}")
     while stable(w) and w < 10.0:
         lo, w = w, w * 1.05
     hi = w
@@ -72,8 +107,9 @@ class TimeScales:
     contact_period: float      # shortest contact duration t_c (s)
     omega_normal: float        # fastest normal angular frequency (rad/s)
     omega_tangential: float    # fastest tangential one, with rolling inertia (rad/s)
-    bound: float               # largest stable dt of the chosen scheme (s)
+    bound: float               # largest stable dt of the chosen scheme, one contact (s)
     impact_velocity: float     # speed used for the Hertz estimates (m/s)
+    packing_bound: float       # the same for a packing of COORDINATION contacts (s)
 
 
 def impact_velocity(scene, position, velocity, radius):
@@ -116,25 +152,43 @@ def time_scales(scene, position, velocity, radius, mass):
     # tangential: the twin pair, each sphere free to roll: 1/m_eff = 2 (1/m + R^2/I) = 7/m
     w_t = sqrt(7.0 * kt_coef * sqrt(0.5 * r0 * h_ref) / m0) if scene.frictional else 0.0
     scheme = scene.integrator.scheme
-    bound = stability_limit(scheme, round(min(0.5 * scene.contact.damping_normal / w_n, 5.0), 6)) / w_n
-    if w_t > 0.0:
-        zeta_t = round(min(0.5 * scene.contact.damping_tangential / w_t, 5.0), 6)
-        bound = min(bound, stability_limit(scheme, zeta_t) / w_t)
-    return TimeScales(t_c, w_n, w_t, bound, v_imp)
+    c = scene.contact
+    bound = _bound(scheme, w_n, c.damping_normal, w_t, c.damping_tangential, 1)
+    packing = _bound(scheme, w_n, c.damping_normal, w_t, c.damping_tangential, COORDINATION)
+    return TimeScales(t_c, w_n, w_t, bound, v_imp, packing)
+
+
+def _bound(scheme, w_n, gamma_n, w_t, gamma_t, z):
+    """Largest stable dt (s) for the normal mode (w_n, gamma_n) and the tangential one (w_t,
+    gamma_t; none when w_t is 0) of ``z`` contacts acting together: frequency ``sqrt(z) w``,
+    damping rate ``z gamma`` (the module docstring)."""
+    bound = np.inf
+    for w, gamma in ((w_n, gamma_n), (w_t, gamma_t)):
+        if w > 0.0:
+            w_z = sqrt(z) * w
+            # rounded so that the cache sees few distinct ratios (changes the bound < 1e-6)
+            bound = min(bound, stability_limit(scheme, round(0.5 * z * gamma / w_z, 6)) / w_z)
+    return bound
+
+
+def auto_dt(scene, ts):
+    """The ``auto`` time step (s): ``integrator.dt_fraction`` (or the scheme's default) of the
+    contact period, at most the packing bound."""
+    return min(scene.integrator.auto_fraction * ts.contact_period, ts.packing_bound)
 
 
 def choose_dt(scene, position, velocity, radius, mass):
-    """The time step (s) of a run: ``dt_fraction`` of the contact period for ``auto``, an
-    explicit value only below the stability bound. Returns ``(dt, TimeScales)``."""
+    """The time step (s) of a run: :func:`auto_dt` for ``auto``, an explicit value only below
+    the single-contact stability bound. Returns ``(dt, TimeScales)``."""
     ts = time_scales(scene, position, velocity, radius, mass)
     dt = scene.integrator.dt
     if dt == "auto":
-        return min(scene.integrator.dt_fraction * ts.contact_period, 0.5 * ts.bound), ts
+        return auto_dt(scene, ts), ts
     if dt >= ts.bound:
         raise TimeStepError(
             f"scene key 'integrator.dt' = {dt:g} s is not allowed: the {scene.integrator.scheme} "
             f"stability bound of this scene is {ts.bound:.4g} s (stiffest contact: "
             f"w_n = {ts.omega_normal:.4g} rad/s, w_t = {ts.omega_tangential:.4g} rad/s, "
             f"contact period {ts.contact_period:.4g} s); use a dt below it, e.g. "
-            f"{scene.integrator.dt_fraction * ts.contact_period:.3g} s, or dt: auto")
+            f"{auto_dt(scene, ts):.3g} s (what dt: auto gives)")
     return float(dt), ts

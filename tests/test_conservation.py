@@ -87,7 +87,9 @@ def elastic_energy(e, kn_coef, upper):
 
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_energy_of_elastic_gas_in_a_box(explicit_scene, sample_run, scheme):
-    """Without damping and friction, kinetic + elastic energy (k h^2/2 per contact) is constant."""
+    """Without damping and friction, kinetic + elastic energy (k h^2/2 per contact) is constant
+    (to 0.1 % over 1 s at dt = 0.01 t_c; at Gear-5's default 0.04 it drifts 0.24 %, the
+    accuracy the error-vs-run-time study trades for a 4x larger step)."""
     rng = np.random.default_rng(7)
     side = 0.3
     position = 0.075 + CORNERS * 0.15 + rng.uniform(-0.02, 0.02, (8, 3))
@@ -98,7 +100,7 @@ def test_energy_of_elastic_gas_in_a_box(explicit_scene, sample_run, scheme):
                              "walls": ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"]},
                         contact={"alpha": 1, "friction": 0.0, "damping_normal": 0.0,
                                  "damping_tangential": 0.0},
-                        integrator={"scheme": scheme})
+                        integrator={"scheme": scheme, "dt_fraction": 0.01})
     mat = sc.material
     kn_coef = 2.0 / 3.0 * mat.youngs_modulus / (1.0 - mat.poisson_ratio ** 2)
     fresh = new_contacts(set())

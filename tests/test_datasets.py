@@ -320,10 +320,24 @@ def test_state_round_trip_restores_history_in_engine(moving_state, scene, tmp_pa
         np.testing.assert_array_equal(contacts[key], moving_state[key], err_msg=key)
     np.testing.assert_allclose(contacts["tangential_displacement"],
                                moving_state["tangential_displacement"], rtol=1e-12, atol=1e-15)
-    # a sliding contact's saved xi is the one held at the Coulomb cap, so its force direction
-    # may move in the last digits; a lost or sign-flipped history would change it by O(1)
-    np.testing.assert_allclose(contacts["contact_force"], moving_state["contact_force"],
-                               rtol=1e-8, atol=1e-12)
+    # Sticking contacts: the same forces. Sliding ones: the saved xi is the spring held at
+    # the Coulomb cap of this state, while the running engine's force came from its history
+    # before that rescaling (held at the cap of the last step's predicted state), so the
+    # force's direction, -k_t xi - c_t v_t, moves by a part of the (small) dashpot term;
+    # both stay on the cap. A lost or sign-flipped history would change forces by O(1).
+    f0, f1 = moving_state["contact_force"], contacts["contact_force"]
+    n = moving_state["position"][moving_state["contact_first"]] - moving_state["contact_point"]
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    fn0, fn1 = (f0 * n).sum(axis=1), (f1 * n).sum(axis=1)
+    ft0 = np.linalg.norm(f0 - fn0[:, None] * n, axis=1)
+    ft1 = np.linalg.norm(f1 - fn1[:, None] * n, axis=1)
+    np.testing.assert_allclose(fn1, fn0, rtol=1e-12, atol=1e-15)
+    sliding = ft0 >= (1.0 - 1e-9) * scene.contact.friction * np.abs(fn0)
+    assert sliding.any() and not sliding.all()
+    np.testing.assert_allclose(f1[~sliding], f0[~sliding], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(ft1[sliding], scene.contact.friction * np.abs(fn1[sliding]),
+                               rtol=1e-9)
+    assert np.abs(f1 - f0).max() < 1e-4 * np.abs(f0).max()
 
 
 def test_state_from_foreign_dataset_refused():

@@ -93,7 +93,7 @@ def test_damped_hooke_impact(explicit_scene, sample_run, scheme, target):
     omega_d = math.sqrt(kn_coef(sc.material) * r_ij / m_ij - gamma ** 2 / 4.0)
     t_c = math.pi / omega_d
     e = math.exp(-gamma * t_c / 2.0)
-    assert eng.dt == pytest.approx(sc.integrator.dt_fraction * t_c, rel=1e-9)   # dt auto
+    assert eng.dt == pytest.approx(sc.integrator.auto_fraction * t_c, rel=1e-9)   # dt auto
 
     # Verlet's damping force uses half-step velocities and jumps to zero at separation within
     # a step: errors of order gamma_n dt ~ 0.5 %, depending on where in a step contact ends

@@ -25,11 +25,11 @@ PAPER = {
     "box": {"lower": [0.0, 0.0, 0.0], "upper": [0.7, 0.6, None],
             "walls": ["x_min", "x_max", "y_min", "y_max", "z_min"]},
     "gravity": [0.0, 0.0, -9.81],
-    "integrator": {"scheme": "gear5", "dt": "auto", "dt_fraction": 0.01, "max_impact_velocity": None, "skin": None},
+    "integrator": {"scheme": "gear5", "dt": "auto", "dt_fraction": None, "max_impact_velocity": None, "skin": None},
     "settle": {"kinetic_energy_threshold": 1.0e-3, "window": 0.5, "max_time": 30.0, "sample_interval": 0.01,
                "snapshot_times": [1.0]},
     "compact": {"wall": "z_max", "velocity": -0.01, "duration": 1.0, "sample_interval": 0.01},
-    "guard": {"max_overlap_fraction": 1.5},
+    "guard": {"max_overlap_fraction": 1.5, "max_energy_jump": 0.1},
     "checkpoint": {"interval": 1.0},
 }
 
@@ -64,6 +64,16 @@ def test_defaults_are_the_paper_scene():
     assert scene.box.lower == (0.0, 0.0, 0.0) and scene.box.upper == (0.7, 0.6, None)
     assert scene.n_particles == 1980 and not scene.frictional
     assert scene.particles.explicit is None and scene.integrator.dt == "auto"
+
+
+def test_auto_fraction_follows_the_scheme_unless_given():
+    """dt_fraction null takes the scheme's default, also after the scheme is changed by an
+    update (the default is not frozen into the scene); a given value is kept."""
+    gear = Scene.from_mapping({})
+    assert gear.integrator.dt_fraction is None
+    verlet = gear.updated({"integrator": {"scheme": "verlet"}})
+    assert (gear.integrator.auto_fraction, verlet.integrator.auto_fraction) == (0.04, 0.01)
+    assert verlet.updated({"integrator": {"dt_fraction": 0.02}}).integrator.auto_fraction == 0.02
 
 
 def test_partial_section_keeps_other_defaults_and_input_is_not_modified():
@@ -188,6 +198,7 @@ BAD = [  # (overrides, key named in the message, value as shown, fragment of the
     ({"compact": {"sample_interval": 2.0}}, "compact.sample_interval", "2.0", "compact.duration = 1.0"),
     ({"compact": {"wall": "lid"}}, "compact.wall", "'lid'", "one of x_min"),
     ({"guard": {"max_overlap_fraction": 0}}, "guard.max_overlap_fraction", "0", "(0, 2)"),
+    ({"guard": {"max_energy_jump": -1}}, "guard.max_energy_jump", "-1", "> 0"),
     ({"name": "a/b"}, "name", "'a/b'", "file names"),
     (explicit([[0.1, 0.1, 0.1], [0.19, 0.1, 0.1]], walls=[]), "particles.explicit.position[0]", "[0.1, 0.1, 0.1]",
      "particles 0 and 1 overlap by 0.01 m, more than overlap_tolerance * smaller radius = 1e-09 * 0.05 m"),
@@ -302,7 +313,8 @@ def _leaves(node, path=()):
 
 LEAVES = list(_leaves(DEFAULT))
 NULLABLE = {("particles", "total_mass"), ("particles", "explicit"), ("box", "upper", 2),
-            ("integrator", "max_impact_velocity"), ("integrator", "skin"), ("checkpoint", "interval")}
+            ("integrator", "max_impact_velocity"), ("integrator", "skin"), ("checkpoint", "interval"),
+            ("integrator", "dt_fraction"), ("guard", "max_energy_jump")}
 VALID_TEXT = {("name",): lambda t: re.fullmatch(r"[A-Za-z0-9_.-]+", t) is not None,
               ("integrator", "scheme"): lambda t: t in ("gear5", "verlet"),
               ("integrator", "dt"): lambda t: t == "auto",
@@ -353,6 +365,7 @@ OUT_OF_RANGE = {
     ("compact", "duration"): _lt(0.01),
     ("compact", "sample_interval"): _NONPOS | _gt(1.0),
     ("guard", "max_overlap_fraction"): _NONPOS | _gt(2.0) | st.just(2.0),
+    ("guard", "max_energy_jump"): _NONPOS,
 }
 NUMBERS = st.integers() | st.floats(allow_nan=False, allow_infinity=False)
 
@@ -382,7 +395,7 @@ def _bad_value(path):
 
 
 def test_leaf_list_covers_every_section():
-    assert len(LEAVES) == 47 and {p[0] for p in LEAVES} == set(PAPER)
+    assert len(LEAVES) == 48 and {p[0] for p in LEAVES} == set(PAPER)
 
 
 @settings(max_examples=200, deadline=None)

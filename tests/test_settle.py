@@ -146,7 +146,7 @@ def test_snapshot_holds_the_positions_at_the_requested_time(settled0, scene0):
     dt = settled0.dt
     assert 0.5 - 0.5 * dt <= t_snap <= 0.5 + scene0.settle.sample_interval + dt
     # an independent run of the same scene straight to that instant
-    eng = simulate.Engine(scene0, generate.particles(scene0))
+    eng = simulate.Engine(scene0, generate.particles(scene0), dt=dt)
     steps = int(round(t_snap / dt))
     eng.run(steps * dt, steps * dt)
     assert eng.step == steps
@@ -241,7 +241,8 @@ def test_top_wall_starts_touching_the_highest_particle(compacted, settled0):
     st = settled0.state
     z0 = (st["position"][:, 2] + st["radius"]).max()
     assert compacted.time[0] == 0.0
-    assert compacted.wall_position[0, TOP] == z0
+    # at z0, or the few ulps above it that keep the overlap of the kernels' rounding <= 0
+    assert z0 <= compacted.wall_position[0, TOP] <= z0 * (1.0 + 1e-15)
     np.testing.assert_array_equal(compacted.wall_force[0, TOP], 0.0)
 
 
@@ -272,7 +273,7 @@ def test_vertical_strain_equals_wall_travel_over_height(scene0, settled0, tmp_pa
     t = ds["time"].values
     h0 = ds["top_wall_z"].values[0] - scene0.box.lower[2]
     z0 = (settled0.state["position"][:, 2] + settled0.state["radius"]).max()
-    assert h0 == z0
+    assert z0 <= h0 <= z0 * (1.0 + 1e-15)     # touching, to the ulps of the kernels' rounding
     strain = ds["vertical_strain"].values
     np.testing.assert_allclose(strain, c.velocity * t / h0, rtol=1e-9, atol=1e-15)
     assert math.isclose(strain[-1], c.velocity * c.duration / h0,

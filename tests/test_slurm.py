@@ -97,7 +97,8 @@ def test_time_step_estimate_matches_the_engine():
 
 def test_workflow_jobs_carry_the_scene_resources(tmp_path):
     """A dry run with the SLURM profile lists each simulation job with its scene's threads,
-    mem_mb and runtime (the sweep's N = 8000 settles ask for more than N = 1980)."""
+    mem_mb and runtime: those of granular.resources.job_resources for that scene (with the
+    default time step the sweep's settles all fit the runtime floor)."""
     pytest.importorskip("snakemake_executor_plugin_slurm",
                         reason="snakemake-executor-plugin-slurm not installed")
     wd = copy_workflow(tmp_path)
@@ -108,10 +109,19 @@ def test_workflow_jobs_carry_the_scene_resources(tmp_path):
                       r"    resources: (.*)\n", out)
     settle = {path: res for rule, path, res in jobs if rule == "settle"}
     runtime = {p: int(re.search(r"runtime=(\d+)", r).group(1)) for p, r in settle.items()}
-    small = runtime["results/sweeps/default/mu0.3_N1980_s1/settled.nc"]
-    large = runtime["results/sweeps/default/mu0.3_N8000_s1/settled.nc"]
-    assert small == resources.RUNTIME_FLOOR_MIN and large > 2 * small
-    assert all("mem_mb=" in r for r in settle.values())
+    mem = {p: int(re.search(r"mem_mb=(\d+)", r).group(1)) for p, r in settle.items()}
+    from snakemake.utils import update_config, validate
+    config = {}
+    update_config(config, yaml.safe_load((wd / "config/config.yaml").read_text()))
+    validate(config, str(wd / "workflow/schemas/config.schema.yaml"))
+    scenes = plan(config).scenes
+    for key in ("sweeps/default/mu0.3_N1980_s1", "sweeps/default/mu0.3_N8000_s1", "paper_mu0"):
+        want = resources.job_resources(scenes[key], "settle")
+        path = f"results/{key}/settled.nc"
+        assert (runtime[path], mem[path]) == (want["runtime"], want["mem_mb"]), key
+    small, large = (f"results/sweeps/default/mu0.3_N{n}_s1/settled.nc" for n in (1980, 8000))
+    assert runtime[small] == resources.RUNTIME_FLOOR_MIN <= runtime[large]
+    assert mem[large] >= mem[small]
 
 
 # ----------------------------------------------------------------- the SLURM cluster

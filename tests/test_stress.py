@@ -145,7 +145,11 @@ def _settled(mu):
                              "box": {"upper": [0.4, 0.2, None]},
                              "contact": {"friction": mu},
                              "settle": {"kinetic_energy_threshold": 1e-7, "window": 0.2,
-                                        "max_time": 10.0, "snapshot_times": []}})
+                                        "max_time": 10.0, "snapshot_times": []},
+                             # a sphere left rolling on the floor (no rolling resistance) or
+                             # sliding (mu = 0) keeps its energy, so when 32 spheres come to
+                             # rest depends on the trajectory; with this step both do by 6 s
+                             "integrator": {"dt_fraction": 0.01}})
     return sc, simulate.settle(sc).state
 
 

@@ -17,6 +17,7 @@ from granular import datasets, figures, simulate
 from granular.scene import Scene
 from granular.studies import analytic as A
 from granular.studies import stability as S
+from granular.timestep import COORDINATION, DEFAULT_DT_FRACTION
 
 ROOT = Path(__file__).resolve().parents[1]
 FEW = (0.005, 0.01, 0.02)
@@ -53,6 +54,17 @@ def test_impacts_converge_at_their_observed_order(impact_errors, name, scheme):
         p, _, n = A.fit_order(np.array(FEW), err)
         assert n == len(FEW)
         assert abs(p - A.OBSERVED_ORDERS[name, q, scheme]) < 0.35, (q, p)
+
+
+@pytest.mark.parametrize("scheme", A.SCHEMES)
+def test_the_default_fraction_meets_the_target_accuracy(scheme):
+    """At each scheme's default dt_fraction (the study's recommendation) the impacts'
+    restitution, contact time, peak overlap and rebound speed are within the study's target
+    (0.5 %) of their closed forms."""
+    f = DEFAULT_DT_FRACTION[scheme]
+    for name in ("hooke", "hertz"):
+        for q, err in errors_of(name, scheme, (f,)).items():
+            assert err[0] <= A.TARGET, (name, q, err[0])
 
 
 def test_gear5_at_least_as_accurate_as_verlet_at_equal_dt(impact_errors):
@@ -148,7 +160,12 @@ def test_summary_fits_orders_and_recommends():
         *(s[v].values.astype(str) for v in ("fit_case", "fit_quantity", "fit_scheme"))))}
     k = fits["hooke", "restitution", "gear5"]
     assert s["order"].values[k] == pytest.approx(2.0, abs=1e-9)
-    assert s["error_at_default"].values[k] == pytest.approx(3e-4, rel=1e-9)
+    assert s["error_at_default"].values[k] == pytest.approx(
+        3.0 * DEFAULT_DT_FRACTION["gear5"] ** 2, rel=1e-9)           # at the scheme's default
+    assert s["error_at_default"].values[fits["hooke", "restitution", "verlet"]] == pytest.approx(
+        0.5 * DEFAULT_DT_FRACTION["verlet"], rel=1e-9)
+    other = A.summarise([A.rows_dataset(synthetic_rows())], defaults={"gear5": 0.01, "verlet": 0.02})
+    assert other["error_at_default"].values[k] == pytest.approx(3e-4, rel=1e-9)
     assert s["fraction_from_fit"].values[k] == pytest.approx(math.sqrt(0.005 / 3.0), rel=1e-9)
     assert s["fraction_within_target"].values[fits["hooke", "restitution", "verlet"]] == 0.01
     assert s["order"].values[fits["hooke", "restitution", "verlet"]] == pytest.approx(1.0)
@@ -224,16 +241,33 @@ def test_compaction_study_on_a_tiny_packing(tiny_settled):
 
 
 def test_glass_settles_with_auto_dt_without_the_guard_firing():
-    """Glass (E = 70 GPa, nu = 0.22, rho = 2500): dt: auto (about 4e-7 s) settles a packing
+    """Glass (E = 70 GPa, nu = 0.22, rho = 2500): dt: auto (about 1e-6 s) settles a packing
     for 0.05 s with tiny overlaps and no energy growth."""
     c = {c.name: c for c in S.cases(duration=0.05)}["stiffness_glass"]
     assert c.scene.material.youngs_modulus == 7.0e10
     assert c.scene.material.poisson_ratio == 0.22 and c.scene.material.density == 2500.0
     rec = S.run_auto(c)
     assert rec["auto_stable"] == 1 and rec["auto_message"] == ""
-    assert rec["dt_auto"] < 1e-6
+    assert rec["dt_auto"] < 1.5e-6
     assert rec["max_overlap"] < 0.01
     assert rec["energy_growth"] < 1e-9 and rec["guard_growth"] < 1e-9
+
+
+@pytest.mark.parametrize("zeta", [5, 20])
+def test_overdamped_packings_settle_with_auto_dt(zeta):
+    """gamma_n at 5 and 20 x critical: the damping rates of a particle's contacts add, so dt
+    auto keeps the summed rate (COORDINATION contacts) inside Gear-5's stability range and the
+    packing settles for 0.5 s with no energy growth (half the single-contact bound, the old
+    choice, went unstable for zeta = 5; for zeta = 20 it is even above the true single-contact
+    bound, which no longer saturates at zeta = 5)."""
+    c = {c.name: c for c in S.cases(duration=0.5)}[f"overdamped_zeta{zeta}"]
+    rec = S.run_auto(c)
+    assert rec["auto_stable"] == 1, rec["auto_message"]
+    assert rec["energy_growth"] < 1e-9 and rec["guard_growth"] < 1e-9
+    gamma = c.scene.contact.damping_normal
+    assert rec["dt_auto"] * COORDINATION * gamma <= 0.164        # Gear-5's real-axis range
+    single = c.engine().time_scales.bound
+    assert single * gamma == pytest.approx(0.1633, rel=0.01)     # one contact: gamma dt < 0.163
 
 
 @pytest.mark.parametrize("name", ["single_sphere", "impact_pair_5mps"])

@@ -31,7 +31,11 @@ def compacted(tmp_path_factory):
         "particles": {"count": 24, "total_mass": None}, "box": {"upper": [0.3, 0.2, None]},
         "settle": {"kinetic_energy_threshold": 1e-6, "window": 0.2, "max_time": 10.0,
                    "snapshot_times": []},
-        "compact": {"duration": 0.05, "velocity": -0.001}})
+        "compact": {"duration": 0.05, "velocity": -0.001},
+        # 24 frictionless spheres: a rattler sliding on the floor loses energy only in
+        # collisions, so when the packing comes to rest depends on the trajectory (on dt);
+        # with this step it is at rest within 4 s
+        "integrator": {"dt_fraction": 0.02}})
     stages.run_settle(sc, d / "settled.nc")
     stages.run_compact(sc, d / "settled.nc", d / "compaction.nc")
     stages.run_paper_reference(VALUES, d / "ref.nc")

@@ -12,7 +12,7 @@ from scipy.integrate import quad
 
 from granular import generate, simulate
 from granular.scene import Scene
-from granular.timestep import TimeStepError, stability_limit
+from granular.timestep import COORDINATION, TimeStepError, auto_dt, stability_limit, time_scales
 
 SCHEMES = ["gear5", "verlet"]
 
@@ -32,12 +32,34 @@ def test_gear5_stability_limit_matches_reference(zeta, expected, tol):
     assert stability_limit("gear5", zeta) == pytest.approx(expected, abs=tol)
 
 
-@pytest.mark.parametrize("zeta", [0.0, 0.1, 0.5])
+@pytest.mark.parametrize("zeta", [0.0, 0.1, 0.5, 5.0, 20.0, 300.0])
 def test_verlet_stability_limit_closed_form(zeta):
     """Central difference with lagged damping velocity: stable for w dt < 2 (sqrt(1 + zeta^2) - zeta)."""
     # Belytschko, Liu & Moran, Nonlinear Finite Elements for Continua and Structures, sec. 6.2
     assert stability_limit("verlet", zeta) == pytest.approx(
         2.0 * (math.sqrt(1.0 + zeta ** 2) - zeta), rel=1e-6)
+
+
+def test_heavy_damping_limit_is_set_by_the_damping_rate_alone():
+    """For zeta >> 1 the spring no longer matters: the limit is gamma dt = 2 zeta w dt <
+    const (Gear-5 about 0.16, Verlet 2), so w dt falls like 1/zeta with no floor."""
+    for scheme, rate in (("gear5", 0.16), ("verlet", 2.0)):
+        rates = [2.0 * z * stability_limit(scheme, z) for z in (20.0, 100.0, 300.0)]
+        assert max(rates) / min(rates) < 1.01
+        assert rates[-1] == pytest.approx(rate, rel=0.03)
+
+
+def test_packing_bound_sums_the_rates_of_coordination_contacts():
+    """dt auto of a heavily damped scene keeps COORDINATION contacts' summed damping rate
+    inside the scheme's range, far below the single contact's bound."""
+    for scheme, rate in (("gear5", 0.1633), ("verlet", 2.0)):
+        sc = Scene.from_mapping({"contact": {"damping_normal": 2.0e5},
+                                 "integrator": {"scheme": scheme}})
+        p = generate.particles(sc)
+        ts = time_scales(sc, p["position"], p["velocity"], p["radius"], p["mass"])
+        assert ts.bound * 2.0e5 == pytest.approx(rate, rel=0.01)
+        assert ts.packing_bound * COORDINATION * 2.0e5 == pytest.approx(rate, rel=0.01)
+        assert simulate.Engine(sc, p).dt == pytest.approx(ts.packing_bound, rel=1e-12)
 
 
 # ---------------------------------------------------------------- the bounds in real runs
@@ -159,7 +181,7 @@ def test_auto_dt_of_paper_scene(scheme, friction):
     gamma = sc.contact.damping_normal
     t_c = math.pi / math.sqrt(w0 ** 2 - gamma ** 2 / 4.0)
     dt = simulate.Engine(sc, particles).dt
-    assert dt == pytest.approx(sc.integrator.dt_fraction * t_c, rel=1e-9)
+    assert dt == pytest.approx(sc.integrator.auto_fraction * t_c, rel=1e-9)
     assert dt < stability_limit(scheme, gamma / (2.0 * w0)) / w0
 
 
@@ -178,6 +200,23 @@ def test_auto_dt_of_paper_scene_hertz(scheme):
     e_star = sc.material.youngs_modulus / (2.0 * (1.0 - sc.material.poisson_ratio ** 2))
     h_max = (15.0 * m_star * v ** 2 / (16.0 * e_star * math.sqrt(r_star))) ** 0.4
     t_c = 2.0 * quad(lambda x: 1.0 / math.sqrt(1.0 - x ** 2.5), 0.0, 1.0)[0] * h_max / v
-    dt = simulate.Engine(sc, particles).dt
+    eng = simulate.Engine(sc, particles)
     # the 2.87 of REFERENCE.md is the rounded 2.868 of this integral: 0.1 % either way
-    assert dt == pytest.approx(sc.integrator.dt_fraction * t_c, rel=2e-3)
+    assert eng.time_scales.contact_period == pytest.approx(t_c, rel=2e-3)
+    assert eng.dt == min(sc.integrator.auto_fraction * eng.time_scales.contact_period,
+                         eng.time_scales.packing_bound)
+    assert eng.dt == auto_dt(sc, eng.time_scales)
+
+
+def test_auto_step_aligned_to_the_sample_interval():
+    """With ``align`` the auto step is the largest whole fraction of the interval not above
+    the auto step; an explicit dt is left alone."""
+    sc = Scene.from_mapping({})
+    p = generate.particles(sc)
+    free = simulate.Engine(sc, p).dt
+    for interval in (0.1, 0.01, 0.0123):
+        dt = simulate.Engine(sc, p, align=interval).dt
+        n = interval / dt
+        assert abs(n - round(n)) < 1e-9 and dt <= free < interval / (round(n) - 1)
+    given = sc.updated({"integrator": {"dt": 1e-4}})
+    assert simulate.Engine(given, p, align=0.0123).dt == 1e-4

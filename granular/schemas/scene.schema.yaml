@@ -203,11 +203,11 @@ properties:
           - {type: number, exclusiveMinimum: 0}
         default: auto
       dt_fraction:
-        description: dt_fraction (auto dt as a fraction of the shortest contact period) must lie in (0, 1]
-        type: number
+        description: dt_fraction (auto dt as a fraction of the shortest contact period) must lie in (0, 1], or be null for the scheme's default (gear5 0.04, verlet 0.01)
+        type: [number, "null"]
         exclusiveMinimum: 0
         maximum: 1
-        default: 0.01
+        default: null
       max_impact_velocity:
         description: the largest impact velocity (m/s) must be a number > 0, or null to let the engine estimate it
         type: [number, "null"]
@@ -288,6 +288,11 @@ properties:
         exclusiveMinimum: 0
         exclusiveMaximum: 2
         default: 1.5
+      max_energy_jump:
+        description: the largest rise of the mechanical energy less the moving walls' work, as a fraction of the largest kinetic + elastic energy, must be a number > 0, or null for no energy guard
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: 0.1
 
   checkpoint:
     description: the checkpoint section must be a mapping

@@ -64,7 +64,7 @@ import xarray as xr
 
 from .. import generate, simulate
 from ..scene import WALL_LABELS, Scene
-from ..timestep import law_coefficients, time_scales
+from ..timestep import DEFAULT_DT_FRACTION, law_coefficients, time_scales
 
 SCHEMES = ("gear5", "verlet")
 FRACTIONS = tuple(0.0025 * 2.0 ** k for k in range(9))   # dt / contact period: 0.0025 ... 0.64
@@ -561,12 +561,14 @@ def largest_fraction_within(fraction, error, stable, target=TARGET):
     return best
 
 
-def summarise(datasets_in, target=TARGET, default_fraction=0.01):
+def summarise(datasets_in, target=TARGET, defaults=None):
     """The study's summary dataset from the row datasets of :func:`rows_dataset`
     (concatenated along ``run``): a ``fit`` dimension with each (case, quantity, scheme)'s
-    observed order, error at ``default_fraction`` and largest fraction within ``target``;
+    observed order, error at the scheme's default fraction (``defaults``, scheme -> fraction;
+    :data:`granular.timestep.DEFAULT_DT_FRACTION`) and largest fraction within ``target``;
     and ``recommended_dt_fraction(scheme)``: the smallest such fraction over the CRITICAL
     quantities, with the quantity that sets it."""
+    defaults = dict(DEFAULT_DT_FRACTION if defaults is None else defaults)
     rows = xr.concat([d[list(_ROW_VARS)] for d in datasets_in], dim="run")
     for v in rows.variables.values():
         v.encoding = {}            # a string width read from one input must not truncate others
@@ -582,7 +584,7 @@ def summarise(datasets_in, target=TARGET, default_fraction=0.01):
         fit_f = (float(np.exp((np.log(target) - logc) / p)) if np.isfinite(p) and p > 0
                  else np.nan)
         fits.append(dict(fit_case=key[0], fit_quantity=key[1], fit_scheme=key[2], order=p,
-                         order_points=n, error_at_default=_loglog_at(f[st], e[st], default_fraction),
+                         order_points=n, error_at_default=_loglog_at(f[st], e[st], defaults[key[2]]),
                          fraction_within_target=within, fraction_from_fit=fit_f,
                          largest_stable_fraction=float(f[st].max()) if st.any() else np.nan,
                          exact_to_roundoff=int(bool(st.any()) and bool(np.all(e[st] <= ROUNDOFF)))))
@@ -590,7 +592,7 @@ def summarise(datasets_in, target=TARGET, default_fraction=0.01):
         "fit_case": ("", "case"), "fit_quantity": ("", "quantity"), "fit_scheme": ("", "scheme"),
         "order": ("1", f"observed order: slope of log error vs log dt for dt_fraction <= {FIT_MAX_FRACTION:g}"),
         "order_points": ("1", "number of time steps in the fit"),
-        "error_at_default": ("1", f"relative error at dt_fraction = {default_fraction:g} (log-log interpolated)"),
+        "error_at_default": ("1", "relative error at the scheme's default dt_fraction (log-log interpolated)"),
         "fraction_within_target": ("1", f"largest tested dt_fraction with error <= {target:g} there and below"),
         "fraction_from_fit": ("1", f"dt_fraction where the fitted power law reaches {target:g}"),
         "largest_stable_fraction": ("1", "largest dt_fraction that ran stably"),
@@ -620,9 +622,17 @@ def summarise(datasets_in, target=TARGET, default_fraction=0.01):
                                                {"long_name": "case/quantity that sets it"})
     if refs:
         out["reference_difference"] = xr.concat(refs, dim="compaction_case")
+    out["default_dt_fraction"] = xr.Variable(
+        ("scheme_name",), np.array([defaults[s] for s in schemes], float),
+        {"units": "1", "long_name": "dt_fraction of dt: auto when the scene gives none"})
     out.attrs["target_accuracy"] = target
-    out.attrs["default_dt_fraction"] = default_fraction
     return out
+
+
+def _defaults(summary):
+    """scheme -> default dt_fraction of a summary dataset."""
+    return dict(zip(summary["scheme_name"].values.astype(str),
+                    summary["default_dt_fraction"].values.astype(float)))
 
 
 # ------------------------------------------------------------------------ figure, table
@@ -668,7 +678,7 @@ def figure(summary, out):
     case, qty, sch = (summary[k].values.astype(str) for k in ("case", "quantity", "scheme"))
     frac, err, rt, stable = (summary[k].values for k in ("dt_fraction", "error", "run_time", "stable"))
     target = float(summary.attrs.get("target_accuracy", TARGET))
-    default = float(summary.attrs.get("default_dt_fraction", 0.01))
+    defaults = _defaults(summary)
     with plt.rc_context(F.STYLE):
         fig = plt.figure(figsize=FIGSIZE, layout="constrained")
         try:
@@ -690,7 +700,7 @@ def figure(summary, out):
                         orders.append(_order_text(summary, fits[name, q, scheme]))
                         ax.plot(x, y, ls=ls, marker=mk, color=F.COLORS[qi], ms=3.0, lw=0.9,
                                 mfc="white" if scheme == "verlet" else F.COLORS[qi], mew=0.8)
-                        near = np.abs(f / default - 1.0) < 0.05
+                        near = np.abs(f / defaults[scheme] - 1.0) < 0.05
                         ax.plot(x[near], y[near], ls="none", marker="o", ms=7.0, mfc="none",
                                 mec="0.15", mew=0.6, zorder=4)
                     orders = [o.replace("p = ", "") for o in orders]
@@ -726,7 +736,8 @@ def figure(summary, out):
                 "p = Gear-5 | Verlet: observed order, slope\n"
                 f"of log error against log dt for dt/t_c <= {FIT_MAX_FRACTION:g};\n"
                 "exact: round-off only.\n"
-                f"ringed: the default dt/t_c = {default:g}.\n"
+                "ringed: the default dt/t_c (" + ", ".join(
+                    f"{SCHEME_LABELS.get(k, k)} {v:g}" for k, v in defaults.items()) + ").\n"
                 f"dotted: {100 * target:g} % error.\n"
                 f"errors below {ROUNDOFF:g} drawn at {ROUNDOFF:g}.\n"
                 "impacts and sliding: against closed forms;\n"
@@ -748,7 +759,7 @@ def markdown(summary):
     fraction within the target accuracy (tested, and from the fitted power law), the
     largest stable fraction; then the recommendation."""
     target = float(summary.attrs.get("target_accuracy", TARGET))
-    default = float(summary.attrs.get("default_dt_fraction", 0.01))
+    defaults = _defaults(summary)
     case, qty, sch = (summary[k].values.astype(str) for k in ("case", "quantity", "scheme"))
     frac, rt = summary["dt_fraction"].values, summary["run_time"].values
     cpu = (summary["cpu_time"].values if "cpu_time" in summary
@@ -762,9 +773,11 @@ def markdown(summary):
         f"against log dt for dt_fraction <= {FIT_MAX_FRACTION:g}; 'exact': every error is "
         f"round-off (< {ROUNDOFF:g}). Run times: wall-clock seconds, best of repeats, numba "
         f"compilation excluded; the CPU time of the same runs shows how much other load on "
-        f"the machine slowed them. Target accuracy {100 * target:g} %.",
+        f"the machine slowed them. Target accuracy {100 * target:g} %. 'At the default': at "
+        f"each scheme's default dt_fraction ("
+        + ", ".join(f"{SCHEME_LABELS.get(k, k)} {v:g}" for k, v in defaults.items()) + ").",
         "",
-        f"| case | quantity | scheme | order p | error at {default:g} | run time at {default:g} (s) "
+        f"| case | quantity | scheme | order p | error at the default | run time at the default (s) "
         f"| CPU time (s) | largest dt_fraction within {100 * target:g} % (tested) "
         f"| same, from fit | largest stable dt_fraction |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
@@ -772,7 +785,7 @@ def markdown(summary):
     for k, (c, q, s) in enumerate(zip(*(summary[v].values.astype(str)
                                         for v in ("fit_case", "fit_quantity", "fit_scheme")))):
         sel = (case == c) & (qty == q) & (sch == s)
-        near = np.argmin(np.abs(np.log(frac[sel] / default)))
+        near = np.argmin(np.abs(np.log(frac[sel] / defaults[s])))
         exact = int(summary["exact_to_roundoff"].values[k])
         order = "exact" if exact else _g(summary["order"].values[k], ".2f")
         fit_f = summary["fraction_from_fit"].values[k]
@@ -793,6 +806,7 @@ def markdown(summary):
     for scheme, f, by in zip(summary["scheme_name"].values.astype(str),
                              summary["recommended_dt_fraction"].values,
                              summary["recommendation_set_by"].values.astype(str)):
+        default = defaults[scheme]
         verdict = ("the default" if np.isclose(f, default, rtol=0.05) else
                    ("larger than the default" if f > default else "smaller than the default"))
         lines.append(f"- {SCHEME_LABELS.get(scheme, scheme)}: dt_fraction = {_g(f, '.4g')} keeps "
