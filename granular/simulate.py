@@ -391,6 +391,8 @@ class Engine:
         The history is kept sparse: only its nonzero entries (most list pairs and wall slots
         are not in contact, their history is zero), with the list it belongs to (the arrays
         themselves: a rebuild replaces them, nothing changes them in place)."""
+        # the previous copies go first: both at once would be the engine's peak of memory
+        self.last_good = self._good_history = None
         self.last_good = self.state(copy_constants=False)
         pairs = np.flatnonzero(self.xi_pair.any(axis=1))
         xi_wall = self.xi_wall.reshape(-1, 3)
