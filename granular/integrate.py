@@ -367,7 +367,10 @@ def advance(n_steps, scheme, frictional, dt, step0,
     a particle has moved half the skin from where it was built (at the predicted positions
     of the next force evaluation, or, after the last step, the look-ahead test of the
     corrected state): the returned list, history and reference positions replace the
-    engine's, ``rebuilds`` counts them. Where in a run the list is rebuilt does not change
+    engine's, ``rebuilds`` counts them. The call returns one step after a rebuild (fewer
+    steps done than asked, status DONE), so that the caller drops the old list and history:
+    the arrays it passed in stay alive until it returns, and a second rebuild in the same
+    call would hold three lists at once. Where in a run the list is rebuilt does not change
     the results: the forces come from the pairs in contact, in row order, and every valid
     list holds all of them.
 
@@ -398,7 +401,10 @@ def advance(n_steps, scheme, frictional, dt, step0,
     ke = 0.0
     rebuilds = 0
     predicted = False
+    last = n_steps     # one step after a rebuild the call returns (see the docstring)
     for k in range(n_steps):
+        if k >= last:
+            break
         t_next = (step0 + k + 1) * dt
         for w in range(n_walls):
             w_offset[w] = w_offset0[w] + w_speed[w] * t_next
@@ -425,7 +431,7 @@ def advance(n_steps, scheme, frictional, dt, step0,
             wall_work[0] -= dt * (wall_force[w, 0] * w_vel[w, 0] + wall_force[w, 1] * w_vel[w, 1]
                                   + wall_force[w, 2] * w_vel[w, 2])
         # corrector (or second kick), kinetic energy, next predictor and rebuild test in one pass
-        predicted = k + 1 < n_steps and not worst > max_overlap
+        predicted = k + 1 < last and not worst > max_overlap
         if parallel:
             ke, rebuild = _finish_blocks(
                 rows, scheme, frictional, predicted, dt, pos, vel, acc,
@@ -448,9 +454,10 @@ def advance(n_steps, scheme, frictional, dt, step0,
             nl_start, nl_j, xi_pair, nl_ref = rebuild_list(pos, radius, skin, frictional,
                                                            nl_start, nl_j, xi_pair)
             rebuilds += 1
+            last = min(last, k + 2)
             rows = row_blocks(nl_start, n_walls, n_threads)
             if parallel:
                 far = far_capacity(nl_start, nl_j, rows)
                 far_j = np.empty((n_threads, far), dtype=np.int64)
                 far_f = np.empty((n_threads, far, 6))
-    return n_steps, DONE, peak, worst_p, ke, nl_start, nl_j, xi_pair, nl_ref, rebuilds
+    return last, DONE, peak, worst_p, ke, nl_start, nl_j, xi_pair, nl_ref, rebuilds
