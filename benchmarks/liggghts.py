@@ -1,6 +1,7 @@
 """Throughput of LIGGGHTS 3.8 on the paper scene (N = 1980) from the same settled state.
 
     python benchmarks/liggghts.py [--steps 5000] [--settled-dir results] [--liggghts liggghts]
+                                  [--rounds R]
 
 For mu = 0 and 0.3 writes the settled state of ``results/paper_mu{mu}/settled.nc`` (settled
 here first when the workflow has not made it) as a LIGGGHTS data file, runs
@@ -19,6 +20,12 @@ Verlet (it has no Gear predictor-corrector): compare with ``verlet-mu*`` of
 ``benchmarks/throughput.py`` as well as with ``gear5-mu*``. The tangential history is not
 carried over (LIGGGHTS starts its contacts' histories at zero), and the skin is granular's
 (0.3 of the largest radius).
+
+Ratios. With ``--rounds R`` (default 3) each round runs, per friction, LIGGGHTS and then
+granular's Gear-5 and Verlet (``benchmarks/throughput.py``) on the same state, one after the
+other, so that a ratio compares runs made under the same load; the lines of every round are
+printed (``"round"``), then per case the best round's throughput and the ratios of the best
+rounds (``{"summary", "case", "best_particle_steps_per_s", "over_liggghts"}``).
 
 Debian's ``liggghts`` package (3.8.0) provides the executable: ``apt-get install liggghts``.
 """
@@ -39,6 +46,7 @@ DT = 1e-4
 WARMUP = 100
 
 sys.path.insert(0, HERE)
+from throughput import run_case as granular_case  # noqa: E402
 from throughput import settled_state  # noqa: E402
 
 
@@ -132,12 +140,27 @@ def main():
     ap.add_argument("--steps", type=int, default=5000)
     ap.add_argument("--settled-dir", default="results")
     ap.add_argument("--liggghts", default="liggghts", help="the LIGGGHTS executable")
+    ap.add_argument("--rounds", type=int, default=3,
+                    help="rounds of LIGGGHTS, granular Gear-5, granular Verlet per friction")
     args = ap.parse_args()
     exe = shutil.which(args.liggghts)
     if exe is None:
         sys.exit(f"LIGGGHTS executable {args.liggghts!r} not found: apt-get install liggghts")
-    for mu in (0.0, 0.3):
-        print(json.dumps(run_case(mu, args.steps, args.settled_dir, exe)), flush=True)
+    best = {}
+    for r in range(args.rounds):
+        for mu in (0.0, 0.3):
+            state = settled_state(mu, args.settled_dir)
+            lines = [run_case(mu, args.steps, args.settled_dir, exe)]
+            lines += [granular_case(state, mu, scheme, args.steps) for scheme in ("gear5", "verlet")]
+            for line in lines:
+                line["round"] = r
+                print(json.dumps(line), flush=True)
+                best[line["case"]] = max(best.get(line["case"], 0), line["particle_steps_per_s"])
+    for case, value in best.items():
+        mu = case.rsplit("-mu", 1)[1]
+        ref = best[f"liggghts-verlet-mu{mu}"]
+        print(json.dumps({"summary": True, "case": case, "best_particle_steps_per_s": value,
+                          "over_liggghts": round(value / ref, 3)}), flush=True)
 
 
 if __name__ == "__main__":

@@ -29,6 +29,19 @@ def settled_state(mu, folder):
     return simulate.settle(Scene.from_mapping({"contact": {"friction": mu}})).state
 
 
+def run_case(state, mu, scheme, steps):
+    """One timed case on ``state``: the JSON-able result line."""
+    scene = Scene.from_mapping({"contact": {"friction": mu},
+                                "integrator": {"scheme": scheme, "dt": DT}})
+    eng = simulate.Engine(scene, state, simulate.walls_of_state(state))
+    eng.run(50 * DT, 1.0)          # compile / warm caches
+    t0 = time.perf_counter()
+    eng.run(steps * DT, 1.0)
+    seconds = time.perf_counter() - t0
+    return {"case": f"{scheme}-mu{mu:g}", "N": eng.n, "steps": steps, "dt": DT,
+            "seconds": round(seconds, 4), "particle_steps_per_s": round(eng.n * steps / seconds)}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=5000)
@@ -37,17 +50,7 @@ def main():
     for mu in (0.0, 0.3):
         state = settled_state(mu, args.settled_dir)
         for scheme in ("gear5", "verlet"):
-            scene = Scene.from_mapping({"contact": {"friction": mu},
-                                        "integrator": {"scheme": scheme, "dt": DT}})
-            eng = simulate.Engine(scene, state, simulate.walls_of_state(state))
-            eng.run(50 * DT, 1.0)          # compile / warm caches
-            t0 = time.perf_counter()
-            eng.run(args.steps * DT, 1.0)
-            seconds = time.perf_counter() - t0
-            print(json.dumps({"case": f"{scheme}-mu{mu:g}", "N": eng.n, "steps": args.steps,
-                              "dt": DT, "seconds": round(seconds, 4),
-                              "particle_steps_per_s": round(eng.n * args.steps / seconds)}),
-                  flush=True)
+            print(json.dumps(run_case(state, mu, scheme, args.steps)), flush=True)
 
 
 if __name__ == "__main__":
