@@ -125,6 +125,19 @@ def test_two_smoke_runs_give_identical_data(smoke_runs):
             assert x.attrs["dataset_id"] == y.attrs["dataset_id"]
 
 
+def test_rule_threads_reach_the_kernels(smoke_runs, tmp_path):
+    """`--set-threads settle=2 compact=2` runs those rules' kernels on two threads: the
+    datasets record it, and the default run's record one."""
+    wd = copy_workflow(tmp_path)
+    target = "results/smoke/smoke_mu0.3/compaction.nc"
+    snakemake(wd, target, "-c", "2", "--configfile", "config/smoke.yaml",
+              "--set-threads", "settle=2", "compact=2")
+    for name in ("settled.nc", "compaction.nc"):
+        with xr.open_dataset(wd / "results/smoke/smoke_mu0.3" / name) as two, \
+                xr.open_dataset(smoke_runs[0] / "results/smoke/smoke_mu0.3" / name) as one:
+            assert (int(two.attrs["kernel_threads"]), int(one.attrs["kernel_threads"])) == (2, 1)
+
+
 def test_report_collects_the_figures(smoke_runs, tmp_path):
     """`snakemake --report` builds a self-contained HTML report of the finished smoke run."""
     wd = smoke_runs[0]
