@@ -448,6 +448,7 @@ class Engine:
             cause = (f"overlap {worst:.3g} of the smaller radius, above "
                      f"guard.max_overlap_fraction = {self.scene.guard.max_overlap_fraction:g}")
         suggest = 0.5 * self.dt
+        auto = None
         try:
             ts = time_scales(self.scene, self.last_good["position"], self.last_good["velocity"],
                              self.radius, self.mass)
@@ -457,13 +458,34 @@ class Engine:
                     f"stability bound of the stiffest single contact is {ts.bound:.3g} s")
         except (ValueError, FloatingPointError, ZeroDivisionError):
             hint = ""
+        if status == OVERLAP and auto is not None and self.dt <= auto * (1.0 + 1e-9) \
+                and self._energy_held():
+            likely = (f"Likely cause: the particles are driven harder than the material "
+                      f"allows: dt = {self.dt:.3g} s is at or below dt: auto ({auto:.3g} s) and "
+                      f"the energy balance has not risen, so the integration resolves the "
+                      f"contacts and a smaller dt will not help; a stiffer material, slower "
+                      f"particles or a larger guard.max_overlap_fraction will.")
+        else:
+            likely = (f"Likely cause: the time step dt = {self.dt:.3g} s is too large for the "
+                      f"contact stiffness or impact speed (try dt <= {suggest:.3g} s{hint}), "
+                      f"or the particles are driven harder than the material allows.")
         good = self._rewind_to_last_good()
         raise InstabilityError(
             f"unstable run stopped at t = {t:.6g} s (step {step}): particle {p}: {cause}. "
-            f"Likely cause: the time step dt = {self.dt:.3g} s is too large for the contact "
-            f"stiffness or impact speed (try dt <= {suggest:.3g} s{hint}), or "
-            f"the particles are driven harder than the material allows. The last good state "
-            f"(t = {good['time']:.6g} s) is kept.", good)
+            f"{likely} The last good state (t = {good['time']:.6g} s) is kept.", good)
+
+    def _energy_held(self):
+        """True when the energy balance of the current state lies within the guard's allowance
+        above its running minimum (no sign of a numerical blow-up)."""
+        g = self._energy
+        if g is None:
+            return False
+        e = self.energies()
+        if not np.isfinite(e["balance"]):
+            return False
+        limit = self.max_energy_jump if np.isfinite(self.max_energy_jump) else 0.1
+        return e["balance"] - g["minimum"] <= limit * max(g["scale"], e["kinetic"] + e["elastic"]) \
+            + g["roundoff"]
 
     def _largest_overlap(self):
         """Largest overlap / smaller radius of the current state."""

@@ -288,7 +288,8 @@ def test_too_large_dt_is_refused_and_the_forced_run_stopped_cleanly(name, tmp_pa
 
 def test_suite_records_and_table(tmp_path):
     """Impacts: the largest overlap is the closed form's; 20 m/s exceeds the guard's overlap
-    on the paper's soft material and is stopped there. The table lists every case."""
+    on the paper's soft material and is stopped there, with a message that names the material,
+    not the time step, as the cause. The table lists every case."""
     chosen = {c.name: c for c in S.cases(duration=0.05)}
     records = [S.run_case(chosen[n], str(tmp_path))
                for n in ("impact_wall_1mps", "impact_wall_20mps", "undamped")]
@@ -297,6 +298,11 @@ def test_suite_records_and_table(tmp_path):
     assert one["max_overlap"] == pytest.approx(one["expected_overlap"], rel=0.01)
     assert fast["expected_overlap"] > 1.5 and fast["auto_stable"] == 0
     assert "overlap" in fast["auto_outcome"]
+    # at dt: auto with the energy balance held, the message does not blame the time step
+    assert "a smaller dt will not help" in fast["auto_message"]
+    assert "try dt <=" not in fast["auto_message"]
+    # past the bound it does (the forced run of the same impact)
+    assert "try dt <=" in fast["forced_message"]
     assert abs(undamped["energy_change"]) < 1e-3 and undamped["energy_growth"] < 1e-3
     ds = S.suite_dataset(records)
     datasets.write(ds, tmp_path / "cases.nc", "study-stability", {})
