@@ -272,6 +272,20 @@ def kinetic_energy(vel, omega, mass, inertia):
     return 0.5 * e
 
 
+@njit(cache=True, inline="always")
+def _normal_energy(kn_coef, hertz, r_ij, h):
+    """Energy (J) of the normal spring at overlap ``h``: (2/5) or (1/2) kn_coef R^(2-a) h^(1+a)."""
+    if hertz:
+        return 0.4 * kn_coef * np.sqrt(r_ij * h) * h * h
+    return 0.5 * kn_coef * r_ij * h * h
+
+
+@njit(cache=True, inline="always")
+def _tangential_energy(kt_coef, r_ij, h, x0, x1, x2):
+    """Energy (J) of the tangential spring k_t = kt_coef sqrt(R h) stretched by xi."""
+    return 0.5 * kt_coef * np.sqrt(r_ij * h) * (x0 ** 2 + x1 ** 2 + x2 ** 2)
+
+
 @njit(cache=True)
 def elastic_energy(frictional, pos, radius, nl_start, nl_j, xi_pair, w_normal, w_offset,
                    xi_wall, kn_coef, kt_coef, hertz):
@@ -295,25 +309,19 @@ def elastic_energy(frictional, pos, radius, nl_start, nl_j, xi_pair, w_normal, w
                 continue
             h = rsum - np.sqrt(d2)
             r_ij = ri * radius[j] / rsum
-            if hertz:
-                e += 0.4 * kn_coef * np.sqrt(r_ij * h) * h * h
-            else:
-                e += 0.5 * kn_coef * r_ij * h * h
-            if frictional:
-                e += 0.5 * kt_coef * np.sqrt(r_ij * h) * (
-                    xi_pair[k, 0] ** 2 + xi_pair[k, 1] ** 2 + xi_pair[k, 2] ** 2)
+            e += _normal_energy(kn_coef, hertz, r_ij, h)
+            if frictional:   # (a frictionless run has no history to index)
+                e += _tangential_energy(kt_coef, r_ij, h, xi_pair[k, 0], xi_pair[k, 1],
+                                        xi_pair[k, 2])
         for w in range(w_offset.shape[0]):
             h = ri - (pos[i, 0] * w_normal[w, 0] + pos[i, 1] * w_normal[w, 1]
                       + pos[i, 2] * w_normal[w, 2] - w_offset[w])
             if h <= 0.0:
                 continue
-            if hertz:
-                e += 0.4 * kn_coef * np.sqrt(ri * h) * h * h
-            else:
-                e += 0.5 * kn_coef * ri * h * h
+            e += _normal_energy(kn_coef, hertz, ri, h)
             if frictional:
-                e += 0.5 * kt_coef * np.sqrt(ri * h) * (
-                    xi_wall[i, w, 0] ** 2 + xi_wall[i, w, 1] ** 2 + xi_wall[i, w, 2] ** 2)
+                e += _tangential_energy(kt_coef, ri, h, xi_wall[i, w, 0], xi_wall[i, w, 1],
+                                        xi_wall[i, w, 2])
     return e
 
 

@@ -381,9 +381,14 @@ class Engine:
             self._fail(NONFINITE, 0.0, -1)
         if g["scale"] > 0.0:
             self.max_energy_growth = max(self.max_energy_growth, rise / g["scale"])
-        if rise > self.max_energy_jump * g["scale"] + g["roundoff"]:
+        if not self._within_allowance(rise, g["scale"], self.max_energy_jump):
             self._fail(ENERGY, 0.0, -1, (rise, g["scale"], e["wall_work"]))
         g["minimum"] = min(g["minimum"], e["balance"])
+
+    def _within_allowance(self, rise, scale, jump):
+        """The energy guard's test: a rise (J) of the balance above its running minimum within
+        ``jump`` times the energy scale (J) plus the round-off allowance."""
+        return rise <= jump * scale + self._energy["roundoff"]
 
     def _keep_good(self):
         """Remember the current (checked) state, with the contact history, as the last good one.
@@ -483,9 +488,9 @@ class Engine:
         e = self.energies()
         if not np.isfinite(e["balance"]):
             return False
-        limit = self.max_energy_jump if np.isfinite(self.max_energy_jump) else 0.1
-        return e["balance"] - g["minimum"] <= limit * max(g["scale"], e["kinetic"] + e["elastic"]) \
-            + g["roundoff"]
+        jump = self.max_energy_jump if np.isfinite(self.max_energy_jump) else 0.1
+        return self._within_allowance(e["balance"] - g["minimum"],
+                                      max(g["scale"], e["kinetic"] + e["elastic"]), jump)
 
     def _largest_overlap(self):
         """Largest overlap / smaller radius of the current state."""
@@ -506,8 +511,7 @@ class Engine:
         evaluation at the current state."""
         force, torque, wall_force = self.force.copy(), self.torque.copy(), self.wall_force.copy()
         (first, second, f, point, xi), n_rec, _, _ = self._evaluate(record=True)
-        on_walls = np.zeros((len(WALL_LABELS), 3))
-        on_walls[self.walls.index] = self.wall_force
+        on_walls = self.wall_forces()
         self.force[:], self.torque[:], self.wall_force[:] = force, torque, wall_force
         second = second[:n_rec].copy()
         wall = second < 0
