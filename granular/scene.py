@@ -30,7 +30,6 @@ from typing import Any
 import jsonschema
 import numpy as np
 import yaml
-from scipy.spatial import cKDTree
 
 from .timestep import default_dt_fraction
 
@@ -494,6 +493,9 @@ def _check(scene: Scene) -> None:
 def _check_explicit(ex: Explicit, box: Box) -> None:
     """No particle pair overlapping, and no particle penetrating a wall, by more than
     overlap_tolerance * (smaller) radius. O(N log N) via a k-d tree."""
+    # imported here: scipy.spatial costs every job 0.17 s of start-up, and only scenes with
+    # explicit particles need it
+    from scipy.spatial import cKDTree
     pos, r, tol = ex.position, ex.radius, ex.overlap_tolerance
     pairs = cKDTree(pos).query_pairs(2 * r.max(), output_type="ndarray")
     if len(pairs):
