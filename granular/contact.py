@@ -40,8 +40,17 @@ deterministic for a given thread count, the serial result up to the order of sum
 import numpy as np
 from numba import njit, prange
 
+# The kernels let LLVM fuse a multiply and an add into one FMA instruction (numba's fastmath
+# flag "contract" alone: no reassociation, no approximate division or root, so every sum is
+# still taken in the order written). The law and the integrators are chains of a*b + c:
+# 1.12-1.16x on the whole step (paper scene, both schemes, mu 0 and 0.3; A/B in one process).
+# A fused result is rounded once instead of twice, so the bits depend on the CPU having FMA
+# (every x86-64 since 2013, every ARMv8): runs are reproducible on a machine, and differ
+# across machines by rounding, as a change of summation order makes them differ.
+FMA = {"contract"}
 
-@njit(cache=True, inline="always")
+
+@njit(cache=True, fastmath=FMA, inline="always")
 def normal_elastic(kn_coef, hertz, r_ij, h):
     """Magnitude of F_n^e (N) for overlap ``h`` (m): ``kn_coef R_ij^(2-alpha) h^alpha``."""
     if hertz:
@@ -49,7 +58,7 @@ def normal_elastic(kn_coef, hertz, r_ij, h):
     return kn_coef * r_ij * h
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, fastmath=FMA, inline="always", error_model="numpy")
 def _tangential(kt_coef, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz,
                 vtx, vty, vtz, x0, x1, x2, hist_dt):
     """Tangential force and updated history of one contact.
@@ -96,7 +105,7 @@ def _tangential(kt_coef, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz,
     return ftx, fty, ftz, p0, p1, p2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FMA, inline="always")
 def _not_zero(x0, x1, x2):
     """False only when all three are +0.0 (bit for bit: -0.0 counts as not zero), so that
     skipping the write of zeros over them leaves the same bits."""
@@ -104,7 +113,7 @@ def _not_zero(x0, x1, x2):
             or np.signbit(x2))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FMA, inline="always")
 def _worst_overlap(h, rmin, i, worst, worst_p):
     """``(worst, worst_p)`` updated with particle i's overlap ``h`` over ``rmin``; divides only
     when it may be a new maximum (the margin is far above rounding, so no case where
@@ -116,7 +125,7 @@ def _worst_overlap(h, rmin, i, worst, worst_p):
     return worst, worst_p
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def count_contacts(pos, radius, nl_start, nl_j, w_normal, w_offset):
     """Number of the contacts the kernels record at this state (pairs of the list in touch,
     then particle-wall contacts): the size of the record arrays. The tests are the kernels'
@@ -140,7 +149,7 @@ def count_contacts(pos, radius, nl_start, nl_j, w_normal, w_offset):
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def forces_frictional(pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
                       w_normal, w_offset, w_vel, xi_wall,
                       kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt,
@@ -164,7 +173,7 @@ def forces_frictional(pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
     return r[0], r[1], r[2]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, fastmath=FMA, error_model="numpy")
 def frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
                     w_normal, w_offset, w_vel, xi_wall,
                     kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt,
@@ -355,7 +364,7 @@ def frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pa
     return n_rec, worst, worst_p, n_far
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def forces_frictionless(pos, vel, radius, mass, nl_start, nl_j,
                         w_normal, w_offset, w_vel,
                         kn_coef, hertz, gamma_n, force, wall_force,
@@ -373,7 +382,7 @@ def forces_frictionless(pos, vel, radius, mass, nl_start, nl_j,
     return r[0], r[1], r[2]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, fastmath=FMA, error_model="numpy")
 def frictionless_rows(i0, i1, pos, vel, radius, mass, nl_start, nl_j,
                       w_normal, w_offset, w_vel, kn_coef, hertz, gamma_n, force, wall_force,
                       rec_first, rec_second, rec_force, rec_point, far_j, far_f):
@@ -480,7 +489,7 @@ def frictionless_rows(i0, i1, pos, vel, radius, mass, nl_start, nl_j,
     return n_rec, worst, worst_p, n_far
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def far_capacity(nl_start, nl_j, blocks):
     """The most pairs of one row block whose partner lies past the block (``j >=`` its end):
     the room :func:`forces_blocks` needs per block in ``far_j``, ``far_f``."""
@@ -494,7 +503,7 @@ def far_capacity(nl_start, nl_j, blocks):
     return most
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, fastmath=FMA, parallel=True)
 def forces_blocks(frictional, blocks, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
                   w_normal, w_offset, w_vel, xi_wall,
                   kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt, update_history,

@@ -22,7 +22,8 @@ rebuild, sampling and bookkeeping between calls.
 import numpy as np
 from numba import njit, prange
 
-from .contact import far_capacity, forces_blocks, forces_frictional, forces_frictionless
+from .contact import (FMA, far_capacity, forces_blocks, forces_frictional,
+                      forces_frictionless)
 from .neighbours import build, carry_history, past_half_skin
 from .parallel import row_blocks
 from .timestep import GEAR5_CORRECTOR
@@ -36,7 +37,7 @@ DONE, REBUILD, OVERLAP, NONFINITE = 0, 1, 2, 3
 _C0, _C1, _C2, _C3, _C4, _C5 = GEAR5_CORRECTOR
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def _gear_predict(x, v, a, d3, d4, d5, dt):
     h2 = dt * dt / 2.0
     h3 = h2 * dt / 3.0
@@ -50,7 +51,7 @@ def _gear_predict(x, v, a, d3, d4, d5, dt):
         d4[k] += dt * d5[k]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def _gear_predict_rot(w, al, o3, o4, o5, dt):
     h2 = dt * dt / 2.0
     h3 = h2 * dt / 3.0
@@ -62,27 +63,27 @@ def _gear_predict_rot(w, al, o3, o4, o5, dt):
         o4[k] += dt * o5[k]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def _half_kick(v, a, dt):
     h = 0.5 * dt
     for k in range(v.shape[0]):
         v[k] += h * a[k]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def _drift(x, v, dt):
     for k in range(x.shape[0]):
         x[k] += dt * v[k]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def _flat(a, i0, i1):
     """Components ``3 i0 ... 3 i1`` of a contiguous (N, 3) array, as a flat view: loops from
     0 over a view (not from ``3 i0`` over the whole) vectorise."""
     return a.reshape(-1)[3 * i0:3 * i1]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def _predict_rows(i0, i1, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
                   omega, alpha, o3, o4, o5):
     """The first half of a step for particles ``i0 <= i < i1``: Gear-5's Taylor predictor
@@ -101,7 +102,7 @@ def _predict_rows(i0, i1, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
             _half_kick(_flat(omega, i0, i1), _flat(alpha, i0, i1), dt)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def _gear_correct(x, v, a, d3, d4, d5, force, inv_mass, gravity, dt):
     """Gear-5 corrector with the new accelerations ``F/m + g``; also the one of rotation
     when given torque and inverse inertia instead (``x`` is then empty: pass w for v)."""
@@ -123,7 +124,7 @@ def _gear_correct(x, v, a, d3, d4, d5, force, inv_mass, gravity, dt):
             d5[i, d] += c5 * da
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def _kick_with(v, a, force, inv_mass, gravity, dt):
     """Verlet's second half: ``a = F/m + g`` and ``v += a dt/2``."""
     h = 0.5 * dt
@@ -133,7 +134,7 @@ def _kick_with(v, a, force, inv_mass, gravity, dt):
             v[i, d] += h * a[i, d]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def _energy_and_rebuild(e, pos, vel, omega, mass, inertia, nl_ref, dt, skin):
     """``e`` plus twice the kinetic energy, summed on in particle order as
     :func:`kinetic_energy` does, and whether a particle may pass half the skin within the
@@ -150,7 +151,7 @@ def _energy_and_rebuild(e, pos, vel, omega, mass, inertia, nl_ref, dt, skin):
     return e, rebuild
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def _energy(e, vel, omega, mass, inertia):
     """``e`` plus twice the kinetic energy, summed on in particle order as
     :func:`kinetic_energy` does."""
@@ -160,7 +161,7 @@ def _energy(e, vel, omega, mass, inertia):
     return e
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def _moved_past(pos, nl_ref, half):
     """Whether a particle is ``half`` (m) or more from where the list was built."""
     lim = half * half * (1.0 - 1e-9)     # a margin far above rounding: never late
@@ -179,7 +180,7 @@ the next predictor of 256 particles (about 70 kB of state) run one after the oth
 chunk is in cache, so the state is streamed from memory once a step instead of twice."""
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def _finish_rows(i0, i1, scheme, frictional, predict, dt, pos, vel, acc, d3, d4, d5,
                  omega, alpha, o3, o4, o5, force, torque, inv_mass, inv_inertia, gravity,
                  mass, inertia, nl_ref, skin):
@@ -222,7 +223,7 @@ def _finish_rows(i0, i1, scheme, frictional, predict, dt, pos, vel, acc, d3, d4,
     return e, rebuild
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, fastmath=FMA, parallel=True)
 def _predict_blocks(parts, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
                     omega, alpha, o3, o4, o5):
     """:func:`_predict_rows` over the particle blocks ``parts``, in parallel."""
@@ -231,7 +232,7 @@ def _predict_blocks(parts, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
                       d3, d4, d5, omega, alpha, o3, o4, o5)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, fastmath=FMA, parallel=True)
 def _finish_blocks(parts, scheme, frictional, predict, dt,
                    pos, vel, acc, d3, d4, d5, omega, alpha, o3, o4, o5, force, torque,
                    inv_mass, inv_inertia, gravity, mass, inertia, nl_ref, skin, e_b, rebuild_b):
@@ -252,7 +253,7 @@ def _finish_blocks(parts, scheme, frictional, predict, dt,
     return 0.5 * e, rebuild
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def rebuild_list(pos, radius, skin, frictional, nl_start, nl_j, xi_pair):
     """A new Verlet list at ``pos`` with the tangential history carried over (the Python
     side's ``Engine._rebuild``): ``(nl_start, nl_j, xi_pair, nl_ref)``."""
@@ -262,7 +263,7 @@ def rebuild_list(pos, radius, skin, frictional, nl_start, nl_j, xi_pair):
     return start, nbr, xi_pair, pos.copy()
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def kinetic_energy(vel, omega, mass, inertia):
     """Translational plus rotational kinetic energy (J)."""
     e = 0.0
@@ -272,7 +273,7 @@ def kinetic_energy(vel, omega, mass, inertia):
     return 0.5 * e
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FMA, inline="always")
 def _normal_energy(kn_coef, hertz, r_ij, h):
     """Energy (J) of the normal spring at overlap ``h``: (2/5) or (1/2) kn_coef R^(2-a) h^(1+a)."""
     if hertz:
@@ -280,13 +281,13 @@ def _normal_energy(kn_coef, hertz, r_ij, h):
     return 0.5 * kn_coef * r_ij * h * h
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath=FMA, inline="always")
 def _tangential_energy(kt_coef, r_ij, h, x0, x1, x2):
     """Energy (J) of the tangential spring k_t = kt_coef sqrt(R h) stretched by xi."""
     return 0.5 * kt_coef * np.sqrt(r_ij * h) * (x0 ** 2 + x1 ** 2 + x2 ** 2)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def elastic_energy(frictional, pos, radius, nl_start, nl_j, xi_pair, w_normal, w_offset,
                    xi_wall, kn_coef, kt_coef, hertz):
     """Elastic energy (J) stored in the contacts of the current state, for the energy guard.
@@ -325,7 +326,7 @@ def elastic_energy(frictional, pos, radius, nl_start, nl_j, xi_pair, w_normal, w
     return e
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def evaluate(frictional, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
              w_normal, w_offset, w_vel, xi_wall,
              kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt, update_history,
@@ -349,7 +350,7 @@ def evaluate(frictional, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
                                force, wall_force, rec_first, rec_second, rec_force, rec_point)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FMA)
 def advance(n_steps, scheme, frictional, dt, step0,
             pos, vel, acc, d3, d4, d5, omega, alpha, o3, o4, o5,
             radius, mass, inv_mass, inertia, inv_inertia, gravity,

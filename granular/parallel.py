@@ -21,7 +21,8 @@ time, and differs from the serial run only by the order of floating-point summat
 1e-16 relative per step; a long chaotic run then drifts apart, as any change of summation
 order makes it do). Settle and compaction datasets record the count (``kernel_threads``).
 
-The count is the number of blocks, so a given setting gives the same bits on any machine;
+The count is the number of blocks, so a given setting gives the same bits on any machine
+with FMA instructions (the kernels fuse multiply-adds: :data:`granular.contact.FMA`);
 numba runs at most its pool size of threads (``numba.config.NUMBA_NUM_THREADS``, the number
 of cores unless ``NUMBA_NUM_THREADS`` says otherwise) and queues any further blocks.
 """

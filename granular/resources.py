@@ -122,8 +122,9 @@ def job_resources(scene, stage, attempt=1):
     """What a workflow job of ``stage`` on ``scene`` asks a cluster for:
     ``{"threads", "mem_mb", "runtime"}`` (threads, MB, minutes).
 
-    - threads: 1, the serial kernels (whose runs are bit for bit a local run's). A job given
-      more (``--set-threads settle=8``) keeps the one-core runtime: an over-estimate.
+    - threads: 1, the serial kernels (whose runs are bit for bit a local run's, on CPUs with
+      FMA: :data:`granular.contact.FMA`). A job given more (``--set-threads settle=8``)
+      keeps the one-core runtime: an over-estimate.
     - mem_mb: :func:`memory_estimate` of the scene plus :data:`BASELINE_MB`, twice the
       estimate for the analysis and figure stages (they hold the state and its contacts
       as datasets), rounded up to 100 MB; 1.5 times more for each retry (a job killed for

@@ -316,6 +316,13 @@ def _plain(value: Any, path: list) -> Any:
 
 
 @cache
+def defaults() -> "Scene":
+    """The scene of the schema's defaults alone (where code needs a default that a scene
+    has switched off, e.g. the energy guard's allowance)."""
+    return Scene.from_mapping({})
+
+
+@cache
 def _validator() -> jsonschema.protocols.Validator:
     """Draft 2020-12 validator for the scene schema that fills `default:` values in place
     and counts only true ints (not 2.0, not bools) as integers."""

@@ -22,7 +22,7 @@ from . import generate, neighbours, parallel, stress
 from .contact import count_contacts
 from .integrate import (DONE, NONFINITE, OVERLAP, REBUILD, SCHEMES, advance, elastic_energy,
                         evaluate, kinetic_energy)
-from .scene import WALL_LABELS
+from .scene import WALL_LABELS, defaults
 from .timestep import auto_dt, choose_dt, law_coefficients, time_scales
 
 log = logging.getLogger("granular")
@@ -488,7 +488,9 @@ class Engine:
         e = self.energies()
         if not np.isfinite(e["balance"]):
             return False
-        jump = self.max_energy_jump if np.isfinite(self.max_energy_jump) else 0.1
+        jump = self.max_energy_jump
+        if not np.isfinite(jump):      # guard off: judge by the allowance it has by default
+            jump = defaults().guard.max_energy_jump
         return self._within_allowance(e["balance"] - g["minimum"],
                                       max(g["scale"], e["kinetic"] + e["elastic"]), jump)
 

@@ -286,6 +286,17 @@ def test_too_large_dt_is_refused_and_the_forced_run_stopped_cleanly(name, tmp_pa
     assert rec["lastgood_written"] == 1 and rec["lastgood_finite"] == 1
 
 
+def test_overlap_message_with_the_energy_guard_off():
+    """With ``guard.max_energy_jump: null`` the overlap stop still judges the energy balance,
+    by the guard's default allowance: the 20 m/s impact (energy held) is blamed on the
+    material, not on the time step."""
+    case = {c.name: c for c in S.cases(duration=0.05)}["impact_wall_20mps"]
+    eng = case.engine(scene=case.scene.updated({"guard": {"max_energy_jump": None}}))
+    assert not np.isfinite(eng.max_energy_jump)
+    with pytest.raises(simulate.InstabilityError, match="a smaller dt will not help"):
+        eng.run(case.duration, 0.001)
+
+
 def test_suite_records_and_table(tmp_path):
     """Impacts: the largest overlap is the closed form's; 20 m/s exceeds the guard's overlap
     on the paper's soft material and is stopped there, with a message that names the material,
