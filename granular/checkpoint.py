@@ -23,7 +23,7 @@ log = logging.getLogger("granular")
 
 ENGINE_ARRAYS = ("pos", "vel", "acc", "d3", "d4", "d5", "omega", "alpha", "o3", "o4", "o5",
                  "radius", "mass", "nl_start", "nl_j", "xi_pair", "nl_ref", "xi_wall",
-                 "w_offset0", "w_speed", "w_vel", "w_offset", "wall_force")
+                 "w_offset0", "w_speed", "w_vel", "w_offset", "w_mask", "w_ref", "wall_force")
 ENGINE_SCALARS = ("step", "dt", "ke", "max_overlap_seen", "n_rebuilds", "skin")
 
 
@@ -45,7 +45,10 @@ def restore_engine(scene, d):
     eng = Engine(scene, particles, Walls(labels, sign * d["w_offset0"], d["w_vel"]),
                  dt=float(d["dt"]))
     for k in ENGINE_ARRAYS:
-        setattr(eng, k, np.ascontiguousarray(d[k]).copy())
+        if k in d:
+            setattr(eng, k, np.ascontiguousarray(d[k]).copy())
+    if "w_mask" not in d:       # a checkpoint from before wall masks
+        eng._mask_walls()
     eng.step = int(d["step"])
     eng.ke = float(d["ke"])
     eng.max_overlap_seen = float(d["max_overlap_seen"])

@@ -151,7 +151,7 @@ def count_contacts(pos, radius, nl_start, nl_j, w_normal, w_offset):
 
 @njit(cache=True, fastmath=FMA)
 def forces_frictional(pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
-                      w_normal, w_offset, w_vel, xi_wall,
+                      w_normal, w_offset, w_vel, w_mask, xi_wall,
                       kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt,
                       force, torque, wall_force, update_history,
                       rec_first, rec_second, rec_force, rec_point, rec_xi):
@@ -161,11 +161,12 @@ def forces_frictional(pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
     tangential history ``xi_pair`` (P,3) and ``xi_wall`` (N,W,3) is advanced by
     ``hist_dt`` and written back when ``update_history``. When ``rec_first`` has room the
     contacts are also recorded: first, second (``-1-w`` for wall w of this list), force on
-    first, contact point, xi. Returns ``(n_recorded, max_overlap_ratio, particle_of_max)``
-    where the ratio is h over the smaller radius.
+    first, contact point, xi. Wall w is tested against particle i only where bit w of
+    ``w_mask[i]`` is set (:func:`granular.neighbours.wall_mask`). Returns ``(n_recorded,
+    max_overlap_ratio, particle_of_max)`` where the ratio is h over the smaller radius.
     """
     r = frictional_rows(0, pos.shape[0], pos, vel, omega, radius, mass, nl_start, nl_j,
-                        xi_pair, w_normal, w_offset, w_vel, xi_wall,
+                        xi_pair, w_normal, w_offset, w_vel, w_mask, xi_wall,
                         kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt,
                         force, torque, wall_force, update_history,
                         rec_first, rec_second, rec_force, rec_point, rec_xi,
@@ -175,7 +176,7 @@ def forces_frictional(pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
 
 @njit(cache=True, fastmath=FMA, error_model="numpy")
 def frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
-                    w_normal, w_offset, w_vel, xi_wall,
+                    w_normal, w_offset, w_vel, w_mask, xi_wall,
                     kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt,
                     force, torque, wall_force, update_history,
                     rec_first, rec_second, rec_force, rec_point, rec_xi, far_j, far_f):
@@ -299,7 +300,10 @@ def frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pa
                 rec_xi[n_rec, 1] = x1
                 rec_xi[n_rec, 2] = x2
                 n_rec += 1
-        for w in range(n_walls):
+        near = w_mask[i]            # the walls close enough to touch before the next rebuild
+        for w in range(n_walls if near != 0 else 0):
+            if near & (1 << w) == 0:
+                continue
             nx = w_normal[w, 0]
             ny = w_normal[w, 1]
             nz = w_normal[w, 2]
@@ -449,7 +453,7 @@ def frictionless_rows(i0, i1, pos, vel, radius, mass, nl_start, nl_j,
                 rec_point[n_rec, 1] = piy + li * ny
                 rec_point[n_rec, 2] = piz + li * nz
                 n_rec += 1
-        for w in range(n_walls):
+        for w in range(n_walls):    # every wall: cheaper here than the wall mask (measured)
             nx = w_normal[w, 0]
             ny = w_normal[w, 1]
             nz = w_normal[w, 2]
@@ -505,7 +509,7 @@ def far_capacity(nl_start, nl_j, blocks):
 
 @njit(cache=True, fastmath=FMA, parallel=True)
 def forces_blocks(frictional, blocks, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
-                  w_normal, w_offset, w_vel, xi_wall,
+                  w_normal, w_offset, w_vel, w_mask, xi_wall,
                   kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt, update_history,
                   force, torque, wall_force, acc_wall, far_j, far_f, n_far, worst, worst_p):
     """Reset and fill ``force``, ``torque`` (N, 3) and ``wall_force`` (W, 3) with the contact
@@ -543,7 +547,7 @@ def forces_blocks(frictional, blocks, pos, vel, omega, radius, mass, nl_start, n
                 wf[w, d] = 0.0
         if frictional:
             r = frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start,
-                                nl_j, xi_pair, w_normal, w_offset, w_vel, xi_wall,
+                                nl_j, xi_pair, w_normal, w_offset, w_vel, w_mask, xi_wall,
                                 kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt,
                                 force, torque, wf, update_history, no_int, no_int, no_vec,
                                 no_vec, no_vec, far_j[b], far_f[b])

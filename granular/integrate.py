@@ -24,7 +24,7 @@ from numba import njit, prange
 
 from .contact import (FMA, far_capacity, forces_blocks, forces_frictional,
                       forces_frictionless)
-from .neighbours import build, carry_history, past_half_skin
+from .neighbours import build, carry_history, past_half_skin, wall_mask, walls_moved
 from .parallel import row_blocks
 from .timestep import GEAR5_CORRECTOR
 
@@ -328,7 +328,7 @@ def elastic_energy(frictional, pos, radius, nl_start, nl_j, xi_pair, w_normal, w
 
 @njit(cache=True, fastmath=FMA)
 def evaluate(frictional, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
-             w_normal, w_offset, w_vel, xi_wall,
+             w_normal, w_offset, w_vel, w_mask, xi_wall,
              kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt, update_history,
              force, torque, wall_force,
              rec_first, rec_second, rec_force, rec_point, rec_xi):
@@ -341,7 +341,7 @@ def evaluate(frictional, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
     wall_force[:] = 0.0
     if frictional:
         return forces_frictional(pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
-                                 w_normal, w_offset, w_vel, xi_wall,
+                                 w_normal, w_offset, w_vel, w_mask, xi_wall,
                                  kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, hist_dt,
                                  force, torque, wall_force, update_history,
                                  rec_first, rec_second, rec_force, rec_point, rec_xi)
@@ -355,7 +355,7 @@ def advance(n_steps, scheme, frictional, dt, step0,
             pos, vel, acc, d3, d4, d5, omega, alpha, o3, o4, o5,
             radius, mass, inv_mass, inertia, inv_inertia, gravity,
             nl_start, nl_j, xi_pair, nl_ref, skin,
-            w_normal, w_offset0, w_speed, w_vel, w_offset, xi_wall, wall_force,
+            w_normal, w_offset0, w_speed, w_vel, w_offset, w_mask, w_ref, xi_wall, wall_force,
             kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, max_overlap,
             force, torque, wall_work, n_threads=1):
     """Advance up to ``n_steps`` steps of ``dt`` (s) in place.
@@ -375,13 +375,15 @@ def advance(n_steps, scheme, frictional, dt, step0,
     the state returned is always a corrected one). The Verlet list is rebuilt here, when
     a particle has moved half the skin from where it was built (at the predicted positions
     of the next force evaluation, or, after the last step, the look-ahead test of the
-    corrected state): the returned list, history and reference positions replace the
-    engine's, ``rebuilds`` counts them. The call returns one step after a rebuild (fewer
+    corrected state), or a wall half the skin from ``w_ref``, where it stood when the wall
+    mask ``w_mask`` was made (:func:`granular.neighbours.wall_mask`; both are updated in
+    place): the returned list, history and reference positions replace the engine's,
+    ``rebuilds`` counts them. The call returns one step after a rebuild (fewer
     steps done than asked, status DONE), so that the caller drops the old list and history:
     the arrays it passed in stay alive until it returns, and a second rebuild in the same
     call would hold three lists at once. Where in a run the list is rebuilt does not change
     the results: the forces come from the pairs in contact, in row order, and every valid
-    list holds all of them.
+    list holds all of them (and every valid wall mask all the wall contacts).
 
     ``n_threads`` 1 runs the serial kernels; more run the parallel ones on that many fixed
     blocks (:mod:`granular.parallel`), the same result up to the order of summation.
@@ -427,13 +429,13 @@ def advance(n_steps, scheme, frictional, dt, step0,
         if parallel:
             worst, worst_p = forces_blocks(
                 frictional, rows, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
-                w_normal, w_offset, w_vel, xi_wall,
+                w_normal, w_offset, w_vel, w_mask, xi_wall,
                 kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, dt, True,
                 force, torque, wall_force, acc_wall, far_j, far_f, n_far, worst_b, worst_pb)
         else:
             _, worst, worst_p = evaluate(
                 frictional, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
-                w_normal, w_offset, w_vel, xi_wall,
+                w_normal, w_offset, w_vel, w_mask, xi_wall,
                 kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, dt, True,
                 force, torque, wall_force, no_int, no_int, no_vec, no_vec, no_vec)
         for w in range(n_walls):
@@ -459,9 +461,17 @@ def advance(n_steps, scheme, frictional, dt, step0,
         if worst > max_overlap:
             return (k + 1, OVERLAP, worst, worst_p, ke, nl_start, nl_j, xi_pair, nl_ref,
                     rebuilds)
+        # a moving wall half the skin from where the wall mask was made, at the next force
+        # evaluation: rebuild too (the mask holds while walls and particles each move less)
+        t_after = (step0 + k + 2) * dt
+        if not rebuild and n_walls > 0:
+            rebuild = walls_moved(w_offset0, w_speed, t_after, w_ref, skin)
         if rebuild:
             nl_start, nl_j, xi_pair, nl_ref = rebuild_list(pos, radius, skin, frictional,
                                                            nl_start, nl_j, xi_pair)
+            for w in range(n_walls):
+                w_ref[w] = w_offset0[w] + w_speed[w] * t_after
+            wall_mask(w_mask, nl_ref, radius, w_normal, w_ref, skin, xi_wall)
             rebuilds += 1
             last = min(last, k + 2)
             rows = row_blocks(nl_start, n_walls, n_threads)

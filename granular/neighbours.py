@@ -4,6 +4,16 @@ Units: metres. A list holds every pair (i, j), i < j, whose surfaces are closer 
 ``s``: ``|x_i - x_j| < R_i + R_j + s``. It stays valid while no particle has moved more than
 ``s/2`` since it was built, so it is rebuilt only then (``needs_rebuild``).
 
+Walls have a list too, one bit per wall and particle (:func:`wall_mask`): the frictional
+kernel checks wall w against particle i only while bit w is set, i.e. when their gap at the
+list's reference positions was below the skin. The walls are few, but every particle would
+otherwise test every wall (and its history) at every step, about 14 % of that kernel's time
+in the paper's box, while only those near the sides touch one. (The frictionless kernel
+tests every wall: its test is cheaper than reading the mask, 8 % on the step, measured.)
+The mask stays valid while the particles have moved less than half the skin (the list's
+own test) and each wall less than half the skin since the mask was made (a moving wall
+triggers the rebuild: :func:`walls_moved`).
+
 Layout (compressed rows, sorted): the partners of particle i are ``nl_j[nl_start[i]:
 nl_start[i+1]]`` in increasing order. Sorted rows let :func:`carry_history` hand each
 surviving pair its tangential displacement in one merge pass when the list is rebuilt.
@@ -105,6 +115,37 @@ def build(pos, radius, skin, capacity=0):
     if cap - m > m // 8 + 64:     # much room left: a tight copy (else the view keeps it)
         return nl_start, nl_j[:m].copy()
     return nl_start, nl_j[:m]
+
+
+@njit(cache=True)
+def wall_mask(mask, ref, radius, w_normal, w_offset, skin, xi_wall):
+    """Fill ``mask`` (N,) int64: bit w of ``mask[i]`` set when wall w (plane ``n_w . x = d_w``)
+    may touch particle i before the next rebuild, i.e. its gap ``n_w . x_i - d_w - R_i`` (m)
+    at the reference positions ``ref`` is below ``skin`` (a NaN gap counts as near). The
+    tangential history ``xi_wall`` (N, W, 3) of a slot left out is zeroed (it already is: a
+    slot leaves the mask only while out of contact, where the kernels zero it)."""
+    for i in range(ref.shape[0]):
+        m = 0
+        for w in range(w_offset.shape[0]):
+            gap = (ref[i, 0] * w_normal[w, 0] + ref[i, 1] * w_normal[w, 1]
+                   + ref[i, 2] * w_normal[w, 2] - w_offset[w] - radius[i])
+            if not gap >= skin:
+                m |= 1 << w
+            elif xi_wall.shape[0] > 0:
+                xi_wall[i, w, 0] = 0.0
+                xi_wall[i, w, 1] = 0.0
+                xi_wall[i, w, 2] = 0.0
+        mask[i] = m
+
+
+@njit(cache=True)
+def walls_moved(w_offset0, w_speed, t, w_ref, skin):
+    """True when a wall at time ``t`` (s), at ``w_offset0 + w_speed t``, lies half the skin or
+    more from where the wall mask was made (``w_ref``): the mask must be made again."""
+    for w in range(w_ref.shape[0]):
+        if not abs(w_offset0[w] + w_speed[w] * t - w_ref[w]) < 0.5 * skin:
+            return True
+    return False
 
 
 @njit(cache=True)

@@ -206,6 +206,8 @@ class Engine:
                 if lb in self._wall_labels_of_xi:
                     self.xi_wall[:, w] = old[:, self._wall_labels_of_xi.index(lb)]
         self._wall_labels_of_xi = list(walls.labels)
+        if hasattr(self, "nl_ref"):       # walls changed under a list: mask them again
+            self._mask_walls()
 
     def _rebuild(self):
         start, nbr = neighbours.build(self.pos, self.radius, self.skin,
@@ -216,6 +218,15 @@ class Engine:
         self.nl_start, self.nl_j = start, nbr
         self.nl_ref = self.pos.copy()
         self.n_rebuilds += 1
+        self._mask_walls()
+
+    def _mask_walls(self):
+        """The walls each particle may touch while the list holds, from the list's reference
+        positions and the walls where they are now (:func:`granular.neighbours.wall_mask`)."""
+        self.w_ref = self.w_offset.copy()
+        self.w_mask = np.zeros(self.n, dtype=np.int64)
+        neighbours.wall_mask(self.w_mask, self.nl_ref, self.radius, self.w_normal, self.w_ref,
+                             self.skin, self.xi_wall)
 
     def _restore_history(self, particles):
         if not self.frictional:
@@ -254,10 +265,13 @@ class Engine:
         n_rec, worst, p = evaluate(
             self.frictional, self.pos, self.vel, self.omega, self.radius, self.mass,
             self.nl_start, self.nl_j, self.xi_pair, self.w_normal, self.w_offset, self.w_vel,
-            self.xi_wall, self.kn_coef, self.kt_coef, self.hertz,
+            self.w_mask, self.xi_wall, self.kn_coef, self.kt_coef, self.hertz,
             self.scene.contact.damping_normal, self.scene.contact.damping_tangential,
             self.scene.contact.friction, 0.0, False,
             self.force, self.torque, self.wall_force, *rec)
+        if n_rec != n_cap:      # count_contacts tests every pair of the list and every wall
+            raise RuntimeError(f"internal error at t = {self.time:.6g} s: the wall mask left out "
+                               f"{n_cap - n_rec} of {n_cap} contacts")
         return rec, n_rec, worst, p
 
     # -- walls ---------------------------------------------------------------------------
@@ -327,7 +341,7 @@ class Engine:
                     self.radius, self.mass, self.inv_mass, self.inertia, self.inv_inertia,
                     self.gravity, self.nl_start, self.nl_j, self.xi_pair, self.nl_ref,
                     self.skin, self.w_normal, self.w_offset0, self.w_speed, self.w_vel,
-                    self.w_offset, self.xi_wall, self.wall_force,
+                    self.w_offset, self.w_mask, self.w_ref, self.xi_wall, self.wall_force,
                     self.kn_coef, self.kt_coef, self.hertz, c.damping_normal,
                     c.damping_tangential, c.friction, self.scene.guard.max_overlap_fraction,
                     self.force, self.torque, self.wall_work, self.threads)
@@ -422,6 +436,7 @@ class Engine:
             self.xi_wall = np.zeros_like(self.xi_wall)
             self.xi_wall.reshape(-1, 3)[walls] = xi_walls
             self.nl_start, self.nl_j, self.nl_ref = start, nbr, ref.copy()
+            self._mask_walls()
         else:   # the history went with a state set from outside (a resumed checkpoint)
             self.xi_pair[:], self.xi_wall[:] = 0.0, 0.0
             self._rebuild()

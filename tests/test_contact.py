@@ -23,11 +23,11 @@ def test_frictionless_kernel_is_the_general_law_at_mu_0():
         return (np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int64), np.zeros((m, 3)),
                 np.zeros((m, 3))) + ((np.zeros((m, 3)),) if third else ())
 
-    walls = (eng.w_normal, eng.w_offset, eng.w_vel)
+    walls = (eng.w_normal, eng.w_offset, eng.w_vel, eng.w_mask)
     f0, w0 = np.zeros((n, 3)), np.zeros((nw, 3))
     rec0 = records(False)
     n0, worst0, p0 = contact.forces_frictionless(
-        eng.pos, eng.vel, eng.radius, eng.mass, eng.nl_start, eng.nl_j, *walls, eng.kn_coef,
+        eng.pos, eng.vel, eng.radius, eng.mass, eng.nl_start, eng.nl_j, *walls[:3], eng.kn_coef,
         eng.hertz, c.damping_normal, f0, w0, *rec0)
 
     f1, t1, w1 = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((nw, 3))

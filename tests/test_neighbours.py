@@ -326,3 +326,76 @@ def test_tangential_history_survives_rebuilds():
     c1, c2 = small.contacts(), large.contacts()
     for key in c1:
         np.testing.assert_allclose(c1[key], c2[key], rtol=1e-10, atol=1e-12, err_msg=key)
+
+
+# ------------------------------------------------------------------------- wall mask
+
+
+def test_wall_mask_marks_the_walls_within_the_skin():
+    """Bit w is set exactly where the gap n_w . x - d_w - R is below the skin (a NaN position
+    counts as near); the history of the slots left out is zeroed, the others' kept."""
+    normal = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0]])      # floor z = 0, wall x = 1
+    offset = np.array([0.0, -1.0])
+    skin = 0.1
+    radius = np.array([0.2, 0.2, 0.2, 0.2])
+    #                 floor gap 0.05, x gap 0.7 | floor 0.11, x 0.099 | far | NaN
+    ref = np.array([[0.1, 0.0, 0.25], [0.701, 0.0, 0.31], [0.5, 0.0, 0.5], [np.nan, 0.0, 0.5]])
+    xi = np.ones((4, 2, 3))
+    mask = np.full(4, -1, dtype=np.int64)
+    neighbours.wall_mask(mask, ref, radius, normal, offset, skin, xi)
+    assert list(mask) == [0b01, 0b10, 0b00, 0b11]
+    kept = np.array([[1, 0], [0, 1], [0, 0], [1, 1]], dtype=bool)
+    assert np.all(xi[kept] == 1.0) and np.all(xi[~kept] == 0.0)
+
+
+def test_walls_moved_at_half_the_skin():
+    """A wall moving at 2 m/s from offset 1 is flagged once it is half the skin (0.1 m) from
+    where the mask was made, not before; a resting wall never."""
+    o0, speed, ref = np.array([1.0, 0.0]), np.array([-2.0, 0.0]), np.array([1.0, 0.0])
+    assert not neighbours.walls_moved(o0, speed, 0.0499, ref, 0.2)
+    assert neighbours.walls_moved(o0, speed, 0.0501, ref, 0.2)
+    assert not neighbours.walls_moved(o0, np.zeros(2), 1e6, ref, 0.2)
+
+
+@pytest.fixture(scope="module")
+def small_settled():
+    """12 spheres settled on the floor of a 0.2 x 0.2 m box, frictionless and mu = 0.3:
+    ``{friction: (scene mapping, state)}``."""
+    out = {}
+    for friction in (0.0, 0.3):
+        m = {"particles": {"count": 12, "radius_min": 0.030, "radius_max": 0.035,
+                           "total_mass": None},
+             "box": {"lower": [0.0, 0.0, 0.0], "upper": [0.2, 0.2, None],
+                     "walls": ["x_min", "x_max", "y_min", "y_max", "z_min"]},
+             "contact": {"friction": friction}, "integrator": {"dt": 2e-5}}
+        eng = simulate.Engine(Scene.from_mapping(m), generate.particles(Scene.from_mapping(m)))
+        eng.run(1.5, 0.05)
+        out[friction] = (m, eng.full_state())
+    return out
+
+
+@pytest.mark.parametrize("friction", [0.0, 0.3])
+def test_wall_mask_and_list_do_not_change_a_moving_wall_run(friction, small_settled):
+    """A lid 1 cm above a settled packing comes down at 0.5 m/s and presses 1 cm into it:
+    with a skin of 1 % of the radius (at rest, the particles trigger no rebuild: the moving
+    wall must, or the frictional kernel, which reads the wall mask, would miss the lid's
+    contacts) and with a skin of 3 radii (one list and mask for the whole run), the same
+    bits, as the forces come from the contacts alone."""
+    m, state = small_settled[friction]
+    lid = float((state["position"][:, 2] + state["radius"]).max()) + 0.01
+
+    def run(skin):
+        scene = Scene.from_mapping({**m, "integrator": {"dt": 2e-5, "skin": skin}})
+        walls = simulate.Walls(list(state["wall_labels"]) + ["z_max"],
+                               list(state["wall_position"]) + [lid],
+                               list(state["wall_velocity"]) + [[0.0, 0.0, -0.5]])
+        eng = simulate.Engine(scene, state, walls)
+        before = eng.n_rebuilds
+        eng.run(0.04, 0.01)
+        return eng, eng.n_rebuilds - before
+    (thin, thin_rebuilds), (thick, thick_rebuilds) = run(0.0003), run(0.1)
+    assert thin_rebuilds > 30 and thick_rebuilds == 0
+    top = thin.walls.labels.index("z_max")
+    assert thin.wall_force[top, 2] > 1.0             # the lid does press on the packing
+    for name in ("pos", "vel", "omega", "wall_force", "force", "xi_wall"):
+        np.testing.assert_array_equal(getattr(thin, name), getattr(thick, name), err_msg=name)

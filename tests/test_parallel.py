@@ -47,7 +47,7 @@ def test_block_forces_equal_the_serial_ones(n_blocks, friction):
     frictional = eng.frictional
     c = scene.contact
     args = (eng.pos, eng.vel, eng.omega, eng.radius, eng.mass, eng.nl_start, eng.nl_j)
-    walls = (eng.w_normal, eng.w_offset, eng.w_vel)
+    walls = (eng.w_normal, eng.w_offset, eng.w_vel, eng.w_mask)
     law = (eng.kn_coef, eng.kt_coef, eng.hertz, c.damping_normal, c.damping_tangential,
            c.friction, eng.dt)
     n, nw = eng.n, len(eng.w_offset)
@@ -60,7 +60,7 @@ def test_block_forces_equal_the_serial_ones(n_blocks, friction):
                                                   True, no_i, no_i, no_v, no_v, no_v)
     else:
         _, worst1, p1 = contact.forces_frictionless(eng.pos, eng.vel, eng.radius, eng.mass,
-                                                    eng.nl_start, eng.nl_j, *walls, eng.kn_coef,
+                                                    eng.nl_start, eng.nl_j, *walls[:3], eng.kn_coef,
                                                     eng.hertz, c.damping_normal, f1, w1,
                                                     no_i, no_i, no_v, no_v)
     assert worst1 > 0.05 and (np.abs(f1) > 0).sum() > n    # a packing full of contacts
