@@ -270,8 +270,9 @@ class Engine:
             self.scene.contact.friction, 0.0, False,
             self.force, self.torque, self.wall_force, *rec)
         if n_rec != n_cap:      # count_contacts tests every pair of the list and every wall
-            raise RuntimeError(f"internal error at t = {self.time:.6g} s: the wall mask left out "
-                               f"{n_cap - n_rec} of {n_cap} contacts")
+            raise RuntimeError(f"internal error at t = {self.time:.6g} s: the kernels found "
+                               f"{n_rec} of the {n_cap} contacts in touch (the wall mask left "
+                               f"some out)")
         return rec, n_rec, worst, p
 
     # -- walls ---------------------------------------------------------------------------

@@ -399,3 +399,18 @@ def test_wall_mask_and_list_do_not_change_a_moving_wall_run(friction, small_sett
     assert thin.wall_force[top, 2] > 1.0             # the lid does press on the packing
     for name in ("pos", "vel", "omega", "wall_force", "force", "xi_wall"):
         np.testing.assert_array_equal(getattr(thin, name), getattr(thick, name), err_msg=name)
+
+
+def test_a_mask_that_leaves_a_wall_contact_out_is_caught(small_settled):
+    """Recording the contacts checks that the kernels found all of them: a wall mask with a
+    touching wall's bit cleared (a bug the mask's rules exclude) stops with an error instead
+    of a contact list one short."""
+    m, state = small_settled[0.3]
+    eng = simulate.Engine(Scene.from_mapping(m), state)
+    floor = eng.walls.labels.index("z_min")
+    on_floor = np.flatnonzero(eng.pos[:, 2] - eng.radius < 0.0)
+    assert on_floor.size and eng.w_mask[on_floor[0]] & (1 << floor)
+    eng.contacts()                                   # intact mask: fine
+    eng.w_mask[on_floor[0]] &= ~(1 << floor)
+    with pytest.raises(RuntimeError, match="the wall mask left some out"):
+        eng.contacts()
