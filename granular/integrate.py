@@ -136,8 +136,8 @@ def _kick_with(v, a, force, inv_mass, gravity, dt):
 
 @njit(cache=True, fastmath=FMA)
 def _energy_and_rebuild(e, pos, vel, omega, mass, inertia, nl_ref, dt, skin):
-    """``e`` plus twice the kinetic energy, summed on in particle order as
-    :func:`kinetic_energy` does, and whether a particle may pass half the skin within the
+    """``e`` plus twice the kinetic energy, summed on in particle order as :func:`_energy`
+    does, and whether a particle may pass half the skin within the
     next step (:func:`granular.neighbours.needs_rebuild`), in one pass."""
     half = 0.5 * skin
     rebuild = False
@@ -153,8 +153,8 @@ def _energy_and_rebuild(e, pos, vel, omega, mass, inertia, nl_ref, dt, skin):
 
 @njit(cache=True, fastmath=FMA)
 def _energy(e, vel, omega, mass, inertia):
-    """``e`` plus twice the kinetic energy, summed on in particle order as
-    :func:`kinetic_energy` does."""
+    """``e`` plus twice the kinetic energy (J), summed on in particle order (the sum
+    :func:`kinetic_energy` halves)."""
     for i in range(vel.shape[0]):
         e += mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
         e += inertia[i] * (omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2)
@@ -266,11 +266,7 @@ def rebuild_list(pos, radius, skin, frictional, nl_start, nl_j, xi_pair):
 @njit(cache=True, fastmath=FMA)
 def kinetic_energy(vel, omega, mass, inertia):
     """Translational plus rotational kinetic energy (J)."""
-    e = 0.0
-    for i in range(vel.shape[0]):
-        e += mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
-        e += inertia[i] * (omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2)
-    return 0.5 * e
+    return 0.5 * _energy(0.0, vel, omega, mass, inertia)
 
 
 @njit(cache=True, fastmath=FMA, inline="always")
