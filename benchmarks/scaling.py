@@ -5,9 +5,10 @@
                                  [--repeats 3]
 
 For every friction, particle count and thread count, runs Gear-5 at dt = 1e-4 s from a
-settled state and prints one JSON line per case:
+settled state and prints one JSON line per case (the thread counts of a friction and
+particle count are measured together, in one process):
 ``{"case", "N", "copies", "threads", "numba_threads", "steps", "dt", "seconds",
-"particle_steps_per_s", "each_particle_steps_per_s", "peak_bytes_per_particle",
+"particle_steps_per_s", "each_particle_steps_per_s", "speedup", "peak_bytes_per_particle",
 "engine_bytes_per_particle", "input_bytes_per_particle", "rebuilds"}``.
 
 The settled state. Settling N = 512 000 particles from a generation column would take hours,
@@ -29,20 +30,27 @@ coordination (4.4 list pairs and 3.3 contacts a particle), a stand-in for a sett
 not one. The copies are ``nx = ny`` = 1, 2, 4, 8, 16 for the counts 2 000 ... 512 000
 (N = 1980, 7920, 31 680, 126 720, 506 880: the nearest square number of copies).
 
-Timing. Each case runs in a fresh process: the kernels come from numba's cache (warmed on a
-tiny scene first), the engine is built on the tiled state, runs 20 warm-up steps, then
-``--repeats`` (3) consecutive segments of ``steps`` steps each are timed by the wall clock
-(by default ``--particle-steps / N`` steps, at least 40; ``--steps`` fixes the count for
-every case), list rebuilds included; ``seconds`` and ``particle_steps_per_s`` are the
-fastest segment's (the machine is shared: the others, ``each_particle_steps_per_s``, show
-what other work took), ``rebuilds`` counts the rebuilds of all segments.
-Threads: ``granular.stages.set_threads`` with the case's count (1 runs the serial kernels).
+Timing. Each friction and particle count runs in a fresh process: the kernels come from
+numba's cache (warmed on a tiny scene first), the engine is built on the tiled state, runs
+20 warm-up steps, then ``--repeats`` (3) rounds, each timing one segment of ``steps`` steps
+per thread count, the thread counts in turn (in reverse order every other round), by the
+wall clock (by default ``--particle-steps / N`` steps, at least 40; ``--steps`` fixes the
+count for every case), list rebuilds included. ``seconds`` and ``particle_steps_per_s`` are
+a thread count's fastest segment (the machine is shared: the others,
+``each_particle_steps_per_s``, show what other work took), ``rebuilds`` counts the rebuilds
+of its segments. ``speedup`` is the fastest segment of one thread over that of this count,
+both from the same process and the same rounds: interleaving keeps a slow spell of the
+machine from falling on one thread count only (separate processes gave speed-ups 10 %
+apart from one run to the next). The engine runs on through the segments (a settled
+packing: the state hardly changes). Threads: ``granular.stages.set_threads`` with the
+segment's count (1 runs the serial kernels; the OpenMP pool is started first, so every
+count runs on the same layer).
 
 Memory, by the resident set size (the kernel's peak-RSS mark, which is what
 ``resource.getrusage(RUSAGE_SELF).ru_maxrss`` reports: ``VmHWM``, reset just before the
 engine is built so that earlier peaks do not hide it). ``peak_bytes_per_particle`` is that
-peak, at the end of the run, minus the resident set size just before the engine was built,
-over N: the engine (state, Gear derivatives, neighbour list, contact history, last-good
+peak, at the end of the run (of all its thread counts: the same figure on each of their
+lines), minus the resident set size just before the engine was built, over N: the engine (state, Gear derivatives, neighbour list, contact history, last-good
 copies, per-thread accumulators) and every temporary of its construction and of the run,
 list rebuilds included. The input state handed to the engine (built by the caller, here
 the tiling; ``input_bytes_per_particle``, its arrays' size) is not in it.
@@ -198,14 +206,16 @@ def _warm_kernels(mu):
     eng.run(5 * DT, 1.0)
 
 
-def run_case(mu, copies, threads, steps, source_file):
-    """One case in this process; returns its JSON-able result."""
+def run_case(mu, copies, thread_counts, steps, source_file):
+    """One friction and particle count in this process, every thread count in turn; returns
+    one JSON-able result per thread count."""
     import gc
 
     import numba
 
     from granular import simulate, stages
-    stages.set_threads(threads)
+    stages.set_threads(max(thread_counts))   # the pool and its layer first (see the docstring)
+    stages.set_threads(1)
     _warm_kernels(mu)
     with np.load(source_file, allow_pickle=False) as f:
         source = {k: f[k] for k in f.files}
@@ -221,24 +231,34 @@ def run_case(mu, copies, threads, steps, source_file):
     eng = simulate.Engine(scene, state, simulate.walls_of_state(state))
     if steps is None:
         steps = max(40, int(round(args_particle_steps / n)))
-    eng.run(WARMUP_STEPS * DT, 1.0)
-    reb0 = eng.n_rebuilds
-    times = []
-    for _ in range(args_repeats):
-        t0 = time.perf_counter()
-        eng.run(steps * DT, 10.0)
-        times.append(time.perf_counter() - t0)
-    seconds = min(times)
+    times = {t: [] for t in thread_counts}
+    rebuilds = {t: 0 for t in thread_counts}
+    for t in thread_counts:          # warm-up, and the parallel kernels loaded
+        stages.set_threads(t)
+        eng.run(WARMUP_STEPS * DT, 1.0)
+    for r in range(args_repeats):
+        for t in (thread_counts if r % 2 == 0 else thread_counts[::-1]):
+            stages.set_threads(t)
+            reb0 = eng.n_rebuilds
+            t0 = time.perf_counter()
+            eng.run(steps * DT, 10.0)
+            times[t].append(time.perf_counter() - t0)
+            rebuilds[t] += eng.n_rebuilds - reb0
     peak = _status_kib("VmHWM") * 1024
-    return {"case": f"gear5-mu{mu:g}", "N": n, "copies": copies * copies,
-            "threads": eng.threads, "numba_threads": numba.get_num_threads(),
-            "steps": steps, "dt": DT, "seconds": round(seconds, 4),
-            "particle_steps_per_s": round(n * steps / seconds),
-            "each_particle_steps_per_s": [round(n * steps / t) for t in times],
-            "peak_bytes_per_particle": round((peak - base) / n),
-            "engine_bytes_per_particle": round(_engine_bytes(eng) / n),
-            "input_bytes_per_particle": round(input_bytes / n),
-            "rebuilds": eng.n_rebuilds - reb0}
+    out = []
+    for t in thread_counts:
+        seconds = min(times[t])
+        out.append({"case": f"gear5-mu{mu:g}", "N": n, "copies": copies * copies,
+                    "threads": t, "numba_threads": numba.get_num_threads() if t > 1 else 1,
+                    "steps": steps, "dt": DT, "seconds": round(seconds, 4),
+                    "particle_steps_per_s": round(n * steps / seconds),
+                    "each_particle_steps_per_s": [round(n * steps / x) for x in times[t]],
+                    "speedup": (round(min(times[1]) / seconds, 3) if 1 in times else None),
+                    "peak_bytes_per_particle": round((peak - base) / n),
+                    "engine_bytes_per_particle": round(_engine_bytes(eng) / n),
+                    "input_bytes_per_particle": round(input_bytes / n),
+                    "rebuilds": rebuilds[t]})
+    return out
 
 
 args_particle_steps = 2e7
@@ -265,8 +285,9 @@ def main():
     args_repeats = args.repeats
     if args.case:
         mu, copies, threads, source = args.case
-        print(json.dumps(run_case(float(mu), int(copies), int(threads), args.steps, source)),
-              flush=True)
+        for line in run_case(float(mu), int(copies), [int(t) for t in threads.split(",")],
+                             args.steps, source):
+            print(json.dumps(line), flush=True)
         return
     with tempfile.TemporaryDirectory() as tmp:
         for mu in args.friction:
@@ -279,21 +300,22 @@ def main():
                                          "tangential_displacement", "wall_labels",
                                          "wall_position")})
             for count in args.counts:
-                for threads in args.threads:
-                    cmd = [sys.executable, os.path.abspath(__file__), "--case", str(mu),
-                           str(COPIES[count]), str(threads), source,
-                           "--particle-steps", str(args.particle_steps),
-                           "--repeats", str(args.repeats)]
-                    if args.steps is not None:
-                        cmd += ["--steps", str(args.steps)]
-                    res = subprocess.run(cmd, capture_output=True, text=True)
-                    if res.returncode != 0:
-                        print(json.dumps({"case": f"gear5-mu{mu:g}", "copies": COPIES[count] ** 2,
-                                          "threads": threads,
-                                          "error": res.stderr.strip().splitlines()[-1:]}),
-                              flush=True)
-                        continue
-                    print(res.stdout.strip().splitlines()[-1], flush=True)
+                cmd = [sys.executable, os.path.abspath(__file__), "--case", str(mu),
+                       str(COPIES[count]), ",".join(str(t) for t in args.threads), source,
+                       "--particle-steps", str(args.particle_steps),
+                       "--repeats", str(args.repeats)]
+                if args.steps is not None:
+                    cmd += ["--steps", str(args.steps)]
+                res = subprocess.run(cmd, capture_output=True, text=True)
+                if res.returncode != 0:
+                    print(json.dumps({"case": f"gear5-mu{mu:g}", "copies": COPIES[count] ** 2,
+                                      "threads": args.threads,
+                                      "error": res.stderr.strip().splitlines()[-1:]}),
+                          flush=True)
+                    continue
+                for line in res.stdout.strip().splitlines():
+                    if line.startswith("{"):
+                        print(line, flush=True)
 
 
 if __name__ == "__main__":

@@ -59,9 +59,13 @@ def build(pos, radius, skin, capacity=0):
     for d in range(3):
         dims[d] = int((hi[d] - lo[d]) / cell) + 1
         total *= dims[d]
-    head = -np.ones(total, dtype=np.int64)
-    nxt = np.empty(n, dtype=np.int64)
+    # counting sort by cell (stable: a cell's particles in increasing index), with the
+    # positions and radii copied in that order: the search below reads each neighbouring
+    # column of three cells as one contiguous run instead of chasing a linked list through
+    # memory, and tests its candidates without branches (together 1.7-1.8x faster than the
+    # linked list in the paper's settling packing, the same list)
     cid = np.empty(n, dtype=np.int64)      # each particle's cell, (cx dims[1] + cy) dims[2] + cz
+    first = np.zeros(total + 1, dtype=np.int64)
     for i in range(n):
         c = 0
         for d in range(3):
@@ -70,31 +74,46 @@ def build(pos, radius, skin, capacity=0):
                 k = dims[d] - 1
             c = c * dims[d] + k
         cid[i] = c
-        nxt[i] = head[c]
-        head[c] = i
+        first[c + 1] += 1
+    for c in range(total):
+        first[c + 1] += first[c]
+    fill = first[:total].copy()
+    order = np.empty(n, dtype=np.int64)
+    spos = np.empty((n, 3))
+    srad = np.empty(n)
+    for i in range(n):
+        s = fill[cid[i]]
+        fill[cid[i]] += 1
+        order[s] = i
+        spos[s, 0] = pos[i, 0]
+        spos[s, 1] = pos[i, 1]
+        spos[s, 2] = pos[i, 2]
+        srad[s] = radius[i]
     cap = capacity if capacity > 0 else 8 * n + 16
     nl_j = np.empty(cap, dtype=np.int64)
     row = np.empty(n, dtype=np.int64)
     m = 0
     for i in range(n):
         nrow = 0
+        pix, piy, piz = pos[i, 0], pos[i, 1], pos[i, 2]
+        ri = radius[i]
         cx = cid[i] // (dims[1] * dims[2])
         cy = (cid[i] // dims[2]) % dims[1]
         cz = cid[i] % dims[2]
+        z0 = max(cz - 1, 0)
+        z1 = min(cz + 2, dims[2])
         for a in range(max(cx - 1, 0), min(cx + 2, dims[0])):
             for b in range(max(cy - 1, 0), min(cy + 2, dims[1])):
-                for e in range(max(cz - 1, 0), min(cz + 2, dims[2])):
-                    j = head[(a * dims[1] + b) * dims[2] + e]
-                    while j >= 0:
-                        if j > i:
-                            dx = pos[i, 0] - pos[j, 0]
-                            dy = pos[i, 1] - pos[j, 1]
-                            dz = pos[i, 2] - pos[j, 2]
-                            reach = radius[i] + radius[j] + skin
-                            if dx * dx + dy * dy + dz * dz < reach * reach:
-                                row[nrow] = j
-                                nrow += 1
-                        j = nxt[j]
+                column = (a * dims[1] + b) * dims[2]
+                for s in range(first[column + z0], first[column + z1]):
+                    j = order[s]
+                    dx = pix - spos[s, 0]
+                    dy = piy - spos[s, 1]
+                    dz = piz - spos[s, 2]
+                    reach = ri + srad[s] + skin
+                    # written without branches: j > i is a coin toss for the predictor
+                    row[nrow] = j
+                    nrow += (j > i) & (dx * dx + dy * dy + dz * dz < reach * reach)
         # insertion sort: rows are short
         for p in range(1, nrow):
             v = row[p]
@@ -169,6 +188,21 @@ def carry_history(old_start, old_j, old_xi, new_start, new_j):
                 new_xi[k, 1] = old_xi[a, 1]
                 new_xi[k, 2] = old_xi[a, 2]
     return new_xi
+
+
+@njit(cache=True)
+def history_rows(xi):
+    """Indices of the rows of a tangential history (P, 3) with a nonzero entry, in
+    increasing order: ``np.flatnonzero(xi.any(axis=1))`` (-0.0 counts as zero there too),
+    in one pass instead of numpy's slow reduction along a short axis (0.3 ms of the
+    engine's 0.5 ms bookkeeping per sample at N = 2000)."""
+    out = np.empty(xi.shape[0], dtype=np.int64)
+    m = 0
+    for k in range(xi.shape[0]):
+        if xi[k, 0] != 0.0 or xi[k, 1] != 0.0 or xi[k, 2] != 0.0:
+            out[m] = k
+            m += 1
+    return out[:m].copy()
 
 
 @njit(cache=True)

@@ -414,9 +414,9 @@ class Engine:
         # the previous copies go first: both at once would be the engine's peak of memory
         self.last_good = self._good_history = None
         self.last_good = self.state(copy_constants=False)
-        pairs = np.flatnonzero(self.xi_pair.any(axis=1))
+        pairs = neighbours.history_rows(self.xi_pair)
         xi_wall = self.xi_wall.reshape(-1, 3)
-        walls = np.flatnonzero(xi_wall.any(axis=1))
+        walls = neighbours.history_rows(xi_wall)
         self._good_history = (self.step, pairs, self.xi_pair[pairs], walls, xi_wall[walls],
                               self.nl_start, self.nl_j, self.nl_ref)
 

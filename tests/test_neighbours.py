@@ -414,3 +414,17 @@ def test_a_mask_that_leaves_a_wall_contact_out_is_caught(small_settled):
     eng.w_mask[on_floor[0]] &= ~(1 << floor)
     with pytest.raises(RuntimeError, match="the wall mask left some out"):
         eng.contacts()
+
+
+def test_history_rows_are_the_rows_with_a_nonzero_entry():
+    """history_rows finds the rows with any nonzero entry, as numpy's any(axis=1) does:
+    -0.0 counts as zero, NaN as nonzero, a single nonzero component in any column counts."""
+    rng = np.random.default_rng(3)
+    xi = rng.normal(size=(500, 3)) * (rng.random((500, 3)) < 0.2)
+    xi[7] = [-0.0, 0.0, -0.0]
+    xi[8] = [0.0, np.nan, 0.0]
+    xi[9] = [0.0, 0.0, 1e-300]
+    got = neighbours.history_rows(xi)
+    np.testing.assert_array_equal(got, np.flatnonzero(xi.any(axis=1)))
+    assert 7 not in got and 8 in got and 9 in got
+    assert neighbours.history_rows(np.zeros((0, 3))).shape == (0,)
