@@ -215,8 +215,9 @@ def run_case(mu, copies, thread_counts, steps, source_file):
 
     from granular import simulate, stages
     stages.set_threads(max(thread_counts))   # the pool and its layer first (see the docstring)
-    stages.set_threads(1)
-    _warm_kernels(mu)
+    for t in thread_counts:    # and every kernel run once, before the memory baseline: the
+        stages.set_threads(t)  # thread pool's stacks are a fixed cost, not the engine's
+        _warm_kernels(mu)
     with np.load(source_file, allow_pickle=False) as f:
         source = {k: f[k] for k in f.files}
     source["wall_labels"] = [str(s) for s in source["wall_labels"]]

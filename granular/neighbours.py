@@ -64,7 +64,9 @@ def build(pos, radius, skin, capacity=0):
     # column of three cells as one contiguous run instead of chasing a linked list through
     # memory, and tests its candidates without branches (together 1.7-1.8x faster than the
     # linked list in the paper's settling packing, the same list)
-    cid = np.empty(n, dtype=np.int64)      # each particle's cell, (cx dims[1] + cy) dims[2] + cz
+    # (int32 indices and a row buffer sized by the densest cell: the temporaries are a
+    # build's peak of memory, about 50 B a particle)
+    cid = np.empty(n, dtype=np.int32)      # each particle's cell, (cx dims[1] + cy) dims[2] + cz
     first = np.zeros(total + 1, dtype=np.int64)
     for i in range(n):
         c = 0
@@ -77,8 +79,11 @@ def build(pos, radius, skin, capacity=0):
         first[c + 1] += 1
     for c in range(total):
         first[c + 1] += first[c]
+    densest = 0
+    for c in range(total):
+        densest = max(densest, first[c + 1] - first[c])
     fill = first[:total].copy()
-    order = np.empty(n, dtype=np.int64)
+    order = np.empty(n, dtype=np.int32)
     spos = np.empty((n, 3))
     srad = np.empty(n)
     for i in range(n):
@@ -91,7 +96,7 @@ def build(pos, radius, skin, capacity=0):
         srad[s] = radius[i]
     cap = capacity if capacity > 0 else 8 * n + 16
     nl_j = np.empty(cap, dtype=np.int64)
-    row = np.empty(n, dtype=np.int64)
+    row = np.empty(27 * densest, dtype=np.int64)    # room for every candidate of a particle
     m = 0
     for i in range(n):
         nrow = 0
@@ -106,7 +111,7 @@ def build(pos, radius, skin, capacity=0):
             for b in range(max(cy - 1, 0), min(cy + 2, dims[1])):
                 column = (a * dims[1] + b) * dims[2]
                 for s in range(first[column + z0], first[column + z1]):
-                    j = order[s]
+                    j = np.int64(order[s])
                     dx = pix - spos[s, 0]
                     dy = piy - spos[s, 1]
                     dz = piz - spos[s, 2]

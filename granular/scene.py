@@ -484,6 +484,8 @@ def _check(scene: Scene) -> None:
             if lo is None or hi is None:
                 key = "box.lower" if lo is None else "box.upper"
                 raise _fail(f"{key}[{a}]", None, f"generated particles (particles.explicit is null) need the {axis} axis bounded on both sides for the cell grid")
+            if not math.isfinite((hi - lo) / p.cell_size):
+                raise _fail(f"box.upper[{a}]", hi, f"the cell grid along {axis} overflows: box.upper[{a}] - box.lower[{a}] = {hi - lo} m over particles.cell_size = {p.cell_size} m is not a finite number of cells")
             if math.floor((hi - lo) / p.cell_size + 1e-9) < 1:  # same rounding as generate.grid_centres
                 raise _fail("particles.cell_size", p.cell_size, f"the cell grid needs at least one cell along {axis}, but box.upper[{a}] - box.lower[{a}] = {hi - lo} m")
     else:

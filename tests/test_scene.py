@@ -410,3 +410,10 @@ def test_any_bad_leaf_gives_a_scene_error(data):
     node[path[-1]] = value
     message = refusal(mapping)
     assert message.startswith("scene key '") and path[0] in message, message
+
+
+def test_a_box_too_wide_for_the_cell_grid_is_a_clear_error():
+    """A box whose extent over the cell size is not finite (found by the config fuzz test)
+    names the key instead of overflowing in math.floor."""
+    with pytest.raises(ValueError, match=r"box.upper\[0\].*not a finite number of cells"):
+        Scene.from_mapping({"box": {"lower": [-1.7e308, 0.0, 0.0], "upper": [1.7e308, 0.6, None]}})
