@@ -50,8 +50,9 @@ Memory, by the resident set size (the kernel's peak-RSS mark, which is what
 ``resource.getrusage(RUSAGE_SELF).ru_maxrss`` reports: ``VmHWM``, reset just before the
 engine is built so that earlier peaks do not hide it). ``peak_bytes_per_particle`` is that
 peak, at the end of the run (of all its thread counts: the same figure on each of their
-lines), minus the resident set size just before the engine was built, over N: the engine (state, Gear derivatives, neighbour list, contact history, last-good
-copies, per-thread accumulators) and every temporary of its construction and of the run,
+lines), minus the resident set size just before the engine was built, over N: the engine
+(state, Gear derivatives, neighbour list, contact history, last-good copies, per-thread
+accumulators) and every temporary of its construction and of the run,
 list rebuilds included. The input state handed to the engine (built by the caller, here
 the tiling; ``input_bytes_per_particle``, its arrays' size) is not in it.
 ``engine_bytes_per_particle`` is the size of the distinct arrays the engine holds at the end.

@@ -65,7 +65,7 @@ def build(pos, radius, skin, capacity=0):
     # memory, and tests its candidates without branches (together 1.7-1.8x faster than the
     # linked list in the paper's settling packing, the same list)
     # (int32 indices and a row buffer sized by the densest cell: the temporaries are a
-    # build's peak of memory, about 50 B a particle)
+    # build's peak of memory, about 40 B a particle plus the cells)
     cid = np.empty(n, dtype=np.int32)      # each particle's cell, (cx dims[1] + cy) dims[2] + cz
     first = np.zeros(total + 1, dtype=np.int64)
     for i in range(n):
@@ -77,11 +77,10 @@ def build(pos, radius, skin, capacity=0):
             c = c * dims[d] + k
         cid[i] = c
         first[c + 1] += 1
-    for c in range(total):
-        first[c + 1] += first[c]
     densest = 0
     for c in range(total):
-        densest = max(densest, first[c + 1] - first[c])
+        densest = max(densest, first[c + 1])    # still cell c's count here
+        first[c + 1] += first[c]
     fill = first[:total].copy()
     order = np.empty(n, dtype=np.int32)
     spos = np.empty((n, 3))
