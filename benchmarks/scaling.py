@@ -205,6 +205,8 @@ def _warm_kernels(mu):
                                 "integrator": {"scheme": "gear5", "dt": DT}})
     eng = simulate.Engine(scene, generate.particles(scene))
     eng.run(5 * DT, 1.0)
+    # and an engine from a state with contacts, as the tiled state is (history restored)
+    simulate.Engine(scene, eng.full_state()).run(5 * DT, 1.0)
 
 
 def run_case(mu, copies, thread_counts, steps, source_file):

@@ -254,13 +254,16 @@ def _finish_blocks(parts, scheme, frictional, predict, dt,
 
 
 @njit(cache=True, fastmath=FMA)
-def rebuild_list(pos, radius, skin, frictional, nl_start, nl_j, xi_pair):
+def rebuild_list(pos, radius, skin, frictional, nl_start, nl_j, xi_pair, nl_ref):
     """A new Verlet list at ``pos`` with the tangential history carried over (the Python
-    side's ``Engine._rebuild``): ``(nl_start, nl_j, xi_pair, nl_ref)``."""
+    side's ``Engine._rebuild``): ``(nl_start, nl_j, xi_pair)``; the reference positions
+    ``nl_ref`` are set to ``pos`` in place (a new array would be one more while the old list
+    is still held)."""
     start, nbr = build(pos, radius, skin, nl_j.shape[0] + nl_j.shape[0] // 8 + 64)
     if frictional:
         xi_pair = carry_history(nl_start, nl_j, xi_pair, start, nbr)
-    return start, nbr, xi_pair, pos.copy()
+    nl_ref[:] = pos
+    return start, nbr, xi_pair
 
 
 @njit(cache=True, fastmath=FMA)
@@ -463,8 +466,8 @@ def advance(n_steps, scheme, frictional, dt, step0,
         if not rebuild and n_walls > 0:
             rebuild = walls_moved(w_offset0, w_speed, t_after, w_ref, skin)
         if rebuild:
-            nl_start, nl_j, xi_pair, nl_ref = rebuild_list(pos, radius, skin, frictional,
-                                                           nl_start, nl_j, xi_pair)
+            nl_start, nl_j, xi_pair = rebuild_list(pos, radius, skin, frictional,
+                                                   nl_start, nl_j, xi_pair, nl_ref)
             for w in range(n_walls):
                 w_ref[w] = w_offset0[w] + w_speed[w] * t_after
             wall_mask(w_mask, nl_ref, radius, w_normal, w_ref, skin, xi_wall)

@@ -210,6 +210,53 @@ def history_rows(xi):
 
 
 @njit(cache=True)
+def history_pairs(nl_start, nl_j, xi):
+    """The pairs ``(i, j)`` (i < j) of a list with a nonzero tangential history and that
+    history (m, (M, 3)), in list order: a record of the history that does not need the list
+    it was kept in (:func:`place_history` puts it into another)."""
+    rows = history_rows(xi)
+    first = np.empty(rows.shape[0], dtype=np.int64)
+    second = np.empty(rows.shape[0], dtype=np.int64)
+    out = np.empty((rows.shape[0], 3))
+    i = 0
+    for m in range(rows.shape[0]):
+        k = rows[m]
+        while nl_start[i + 1] <= k:
+            i += 1
+        first[m] = i
+        second[m] = nl_j[k]
+        for d in range(3):
+            out[m, d] = xi[k, d]
+    return first, second, out
+
+
+@njit(cache=True)
+def place_history(nl_start, nl_j, first, second, xi, out):
+    """Write the tangential displacement ``xi[m]`` (m) of pair ``(first[m], second[m])`` into
+    its row of ``out`` (P, 3), the history of the list ``nl_start, nl_j``. A pair given as
+    ``first > second`` is turned round, and its displacement with it (xi is that of the first
+    particle relative to the second). Returns how many pairs the list does not hold (their
+    history is not placed)."""
+    missing = 0
+    for m in range(first.shape[0]):
+        a, b = first[m], second[m]
+        i, j, sign = (a, b, 1.0) if a < b else (b, a, -1.0)
+        lo, hi = nl_start[i], nl_start[i + 1]
+        while lo < hi:                 # the row is sorted: bisect for j
+            mid = (lo + hi) // 2
+            if nl_j[mid] < j:
+                lo = mid + 1
+            else:
+                hi = mid
+        if lo < nl_start[i + 1] and nl_j[lo] == j:
+            for d in range(3):
+                out[lo, d] = sign * xi[m, d]
+        else:
+            missing += 1
+    return missing
+
+
+@njit(cache=True)
 def needs_rebuild(pos, ref, vel, dt, skin):
     """True when some particle may pass ``skin/2`` from its position at the last build
     within the next step (displacement so far plus two steps at its current speed)."""

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import generate, neighbours, parallel, stress
+from . import allocator, generate, neighbours, parallel, stress
 from .contact import count_contacts
 from .integrate import (DONE, NONFINITE, OVERLAP, REBUILD, SCHEMES, advance, elastic_energy,
                         evaluate, kinetic_energy)
@@ -137,6 +137,7 @@ class Engine:
 
     def __init__(self, scene, particles, walls=None, dt=None, max_energy_jump=None,
                  align=None):
+        allocator.keep_large_arrays_mapped()    # rebuilds' freed lists leave the resident set
         self.scene = scene
         self.walls = walls if walls is not None else Walls.of_scene(scene)
         c = lambda a: np.ascontiguousarray(a, dtype=float)   # noqa: E731
@@ -234,18 +235,14 @@ class Engine:
         first = np.asarray(particles["contact_first"], dtype=np.int64)
         second = np.asarray(particles["contact_second"], dtype=np.int64)
         xi = np.asarray(particles["tangential_displacement"], dtype=float)
-        for a, b, x in zip(first, second, xi):
-            if b >= 0:
-                i, j = min(a, b), max(a, b)
-                row = self.nl_j[self.nl_start[i]:self.nl_start[i + 1]]
-                k = np.searchsorted(row, j)
-                if k < len(row) and row[k] == j:
-                    # xi is stored for the (first, second) orientation; the list keeps i < j
-                    self.xi_pair[self.nl_start[i] + k] = x if a == i else -x
-            else:
-                label = WALL_LABELS[-1 - b]
-                if label in self.walls.labels:
-                    self.xi_wall[a, self.walls.labels.index(label)] = x
+        pair = second >= 0
+        # xi is stored for the (first, second) orientation; place_history turns it for i < j
+        neighbours.place_history(self.nl_start, self.nl_j, first[pair], second[pair],
+                                 np.ascontiguousarray(xi[pair]), self.xi_pair)
+        for a, b, x in zip(first[~pair], second[~pair], xi[~pair]):
+            label = WALL_LABELS[-1 - b]
+            if label in self.walls.labels:
+                self.xi_wall[a, self.walls.labels.index(label)] = x
 
     def _initial_forces(self):
         """Forces at the current state without advancing history: a (and the angular one)
@@ -409,16 +406,17 @@ class Engine:
         """Remember the current (checked) state, with the contact history, as the last good one.
 
         The history is kept sparse: only its nonzero entries (most list pairs and wall slots
-        are not in contact, their history is zero), with the list it belongs to (the arrays
-        themselves: a rebuild replaces them, nothing changes them in place)."""
+        are not in contact, their history is zero), the pairs by their particles, not by
+        their rows, so that the list need not be kept with them (after a rebuild that would
+        be a third list in memory while the next is built)."""
         # the previous copies go first: both at once would be the engine's peak of memory
         self.last_good = self._good_history = None
         self.last_good = self.state(copy_constants=False)
-        pairs = neighbours.history_rows(self.xi_pair)
+        first, second, xi_pairs = neighbours.history_pairs(self.nl_start, self.nl_j,
+                                                           self.xi_pair)
         xi_wall = self.xi_wall.reshape(-1, 3)
         walls = neighbours.history_rows(xi_wall)
-        self._good_history = (self.step, pairs, self.xi_pair[pairs], walls, xi_wall[walls],
-                              self.nl_start, self.nl_j, self.nl_ref)
+        self._good_history = (self.step, first, second, xi_pairs, walls, xi_wall[walls])
 
     def _rewind_to_last_good(self):
         """Put the engine back at its last good sample and return that state with its
@@ -430,13 +428,18 @@ class Engine:
         self.pos[:], self.vel[:], self.omega[:] = (good["position"], good["velocity"],
                                                    good["angular_velocity"])
         self.w_offset[:] = self.w_offset0 + self.w_speed * self.time
-        step, pairs, xi_pairs, walls, xi_walls, start, nbr, ref = self._good_history
+        step, first, second, xi_pairs, walls, xi_walls = self._good_history
         if step == self.step:
-            self.xi_pair = np.zeros((len(nbr) if self.frictional else 0, 3))
-            self.xi_pair[pairs] = xi_pairs
+            # a list of the good positions holds every pair with a history (in contact there,
+            # or a hair apart after the corrector); the forces do not depend on which list
+            self.nl_start, self.nl_j = neighbours.build(self.pos, self.radius, self.skin)
+            self.nl_ref = self.pos.copy()
+            self.xi_pair = np.zeros((len(self.nl_j) if self.frictional else 0, 3))
+            if self.frictional:
+                neighbours.place_history(self.nl_start, self.nl_j, first, second, xi_pairs,
+                                         self.xi_pair)
             self.xi_wall = np.zeros_like(self.xi_wall)
             self.xi_wall.reshape(-1, 3)[walls] = xi_walls
-            self.nl_start, self.nl_j, self.nl_ref = start, nbr, ref.copy()
             self._mask_walls()
         else:   # the history went with a state set from outside (a resumed checkpoint)
             self.xi_pair[:], self.xi_wall[:] = 0.0, 0.0

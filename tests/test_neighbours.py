@@ -428,3 +428,57 @@ def test_history_rows_are_the_rows_with_a_nonzero_entry():
     np.testing.assert_array_equal(got, np.flatnonzero(xi.any(axis=1)))
     assert 7 not in got and 8 in got and 9 in got
     assert neighbours.history_rows(np.zeros((0, 3))).shape == (0,)
+
+
+def test_history_pairs_placed_into_another_list_keep_each_pairs_history():
+    """history_pairs names each pair with a history by its particles; place_history puts it
+    into the rows of a different list (another skin, so other rows), turns round a pair
+    given as (j, i) with its sign, and counts the pairs that list lacks."""
+    rng = np.random.default_rng(5)
+    pos = rng.uniform(0.0, 0.3, (200, 3))
+    radius = rng.uniform(0.01, 0.02, 200)
+    start, nbr = neighbours.build(pos, radius, 0.002)
+    xi = rng.normal(size=(len(nbr), 3)) * (rng.random((len(nbr), 1)) < 0.5)
+    first, second, kept = neighbours.history_pairs(start, nbr, xi)
+    rows = np.flatnonzero(xi.any(axis=1))
+    expect = [p for k, p in enumerate(list_pairs(start, nbr)) if k in set(rows)]
+    assert list(zip(first.tolist(), second.tolist())) == expect
+    np.testing.assert_array_equal(kept, xi[rows])
+
+    start2, nbr2 = neighbours.build(pos, radius, 0.02)        # a longer list, other rows
+    out = np.zeros((len(nbr2), 3))
+    flip = np.arange(len(first)) % 2 == 1
+    a, b = np.where(flip, second, first), np.where(flip, first, second)
+    sign = np.where(flip, -1.0, 1.0)[:, None]
+    assert neighbours.place_history(start2, nbr2, a, b, kept * sign, out) == 0
+    by_pair = dict(zip(list_pairs(start2, nbr2), out))
+    for (i, j), x in zip(expect, kept):
+        np.testing.assert_array_equal(by_pair[(i, j)], x)
+    assert np.count_nonzero(out.any(axis=1)) == len(expect)   # nothing else written
+
+    short_start, short_nbr = neighbours.build(pos, radius, 0.0)  # lacks some of the pairs
+    lacking = sum((i, j) not in set(list_pairs(short_start, short_nbr)) for i, j in expect)
+    assert lacking > 0
+    assert neighbours.place_history(short_start, short_nbr, first, second, kept,
+                                    np.zeros((len(short_nbr), 3))) == lacking
+
+
+def test_rewind_recovers_the_history_of_the_last_good_sample_without_its_list():
+    """The engine's last good sample keeps its tangential history by pair, not by list row:
+    after a rebuild with another skin and a wiped history, rewinding gives back that sample's
+    contacts, forces and tangential displacements exactly."""
+    from tests.scenes import packing
+    scene, particles = packing(friction=0.3)
+    eng = simulate.Engine(scene, particles)
+    eng.run(0.03, 0.01)
+    good = eng.full_state()
+    assert np.count_nonzero(good["tangential_displacement"].any(axis=1)) > 20
+    eng.skin *= 3.0
+    eng._rebuild()
+    eng.xi_pair[:] = 0.0
+    eng.xi_wall[:] = 0.0
+    eng.pos += 1e-4
+    back = eng._rewind_to_last_good()
+    for key in ("position", "contact_first", "contact_second", "contact_force",
+                "contact_point", "tangential_displacement", "wall_force"):
+        np.testing.assert_array_equal(back[key], good[key], err_msg=key)
