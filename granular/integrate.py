@@ -36,6 +36,15 @@ DONE, REBUILD, OVERLAP, NONFINITE = 0, 1, 2, 3
 
 _C0, _C1, _C2, _C3, _C4, _C5 = GEAR5_CORRECTOR
 
+FLUSH = 1e-200
+"""Gear-5's 3rd-5th derivatives (translation and rotation, SI units) smaller than this are set
+to zero by the corrector. Out of contact they decay step by step without reaching zero, into
+subnormal numbers, whose arithmetic the CPU runs in microcode at some hundred cycles an
+operation: in the paper's settling, thousands of them made the steps of the falling phase
+(t = 0.3-0.9 s) cost 1.4-2.0 ms against 0.26 ms for a settled step. A term that small adds
+less than 1e-210 to anything it feeds, far below the rounding of a normal value (and
+``dt^5/120`` times it stays a normal number, so the predictor makes no subnormals either)."""
+
 
 @njit(cache=True, fastmath=FMA)
 def _gear_predict(x, v, a, d3, d4, d5, dt):
@@ -102,6 +111,12 @@ def _predict_rows(i0, i1, scheme, frictional, dt, pos, vel, acc, d3, d4, d5,
             _half_kick(_flat(omega, i0, i1), _flat(alpha, i0, i1), dt)
 
 
+@njit(cache=True, fastmath=FMA, inline="always")
+def _flushed(x):
+    """``x``, or zero when ``|x| <`` :data:`FLUSH` (a NaN stays NaN, for the guard)."""
+    return 0.0 if abs(x) < FLUSH else x
+
+
 @njit(cache=True, fastmath=FMA)
 def _gear_correct(x, v, a, d3, d4, d5, force, inv_mass, gravity, dt):
     """Gear-5 corrector with the new accelerations ``F/m + g``; also the one of rotation
@@ -119,9 +134,9 @@ def _gear_correct(x, v, a, d3, d4, d5, force, inv_mass, gravity, dt):
                 x[i, d] += cx * da
             v[i, d] += cv * da
             a[i, d] += da
-            d3[i, d] += c3 * da
-            d4[i, d] += c4 * da
-            d5[i, d] += c5 * da
+            d3[i, d] = _flushed(d3[i, d] + c3 * da)
+            d4[i, d] = _flushed(d4[i, d] + c4 * da)
+            d5[i, d] = _flushed(d5[i, d] + c5 * da)
 
 
 @njit(cache=True, fastmath=FMA)

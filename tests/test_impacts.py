@@ -222,3 +222,40 @@ def test_sliding_sphere_starts_rolling(explicit_scene, sample_run, scheme):
     rolling = t > 3.0 * t_star
     assert v[-1, 0] == pytest.approx(5.0 / 7.0 * v0, rel=1e-2)
     np.testing.assert_allclose(w[rolling, 1] * R, v[rolling, 0], rtol=1e-2)
+
+
+# ---------------------------------------------------------------- after the contact
+
+
+SMALLEST_NORMAL = np.finfo(float).tiny
+
+
+def test_gear5_derivatives_after_a_bounce_never_go_subnormal(explicit_scene, sample_run):
+    """After a sphere leaves the floor (frictional, oblique, spinning), Gear-5's corrector
+    makes the 3rd-5th derivatives decay towards zero without reaching it; left alone they
+    become subnormal numbers, which the CPU runs in slow microcode. They are flushed to zero
+    once negligible: none is subnormal over the free flight, and the flight stays the exact
+    parabola of constant acceleration (gravity off here: a straight line, the spin kept)."""
+    sc = explicit_scene([[0.2, 0.3, R + GAP]], R, velocity=[[0.3, 0.0, -SPEED]],
+                        angular_velocity=[[0.0, 5.0, 0.0]],
+                        box={"lower": [0.0, 0.0, 0.0], "upper": [0.7, 0.6, None],
+                             "walls": ["z_min"]},
+                        contact={"friction": 0.3},
+                        integrator={"scheme": "gear5", "dt": "auto"})
+
+    def probe(e):
+        d = np.concatenate([getattr(e, k).ravel() for k in ("d3", "d4", "d5", "o3", "o4", "o5")])
+        tiny = int(np.count_nonzero((d != 0.0) & (np.abs(d) < SMALLEST_NORMAL)))
+        return e.time, e.pos[0].copy(), e.vel[0].copy(), e.omega[0].copy(), tiny
+
+    eng, out = sample_run(sc, 2.0, every=None, probe=probe)
+    t = np.array([o[0] for o in out])
+    z = np.array([o[1][2] for o in out])
+    assert sum(o[4] for o in out) == 0
+    free = np.flatnonzero((z > R + 1e-4) & (t > t[np.argmin(z)]))
+    assert len(free) > 4000                              # a long flight, after the contact
+    k0 = free[1000]          # the corrector's transient of the contact's end has died out
+    for k in free[1000::500]:                            # uniform motion, spin unchanged
+        np.testing.assert_allclose(out[k][1], out[k0][1] + out[k0][2] * (t[k] - t[k0]),
+                                   rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(out[k][3], out[k0][3])
