@@ -24,7 +24,8 @@ from numba import njit, prange
 
 from .contact import (FMA, far_capacity, forces_blocks, forces_frictional,
                       forces_frictionless)
-from .neighbours import build, carry_history, past_half_skin, wall_mask, walls_moved
+from .neighbours import (adaptive_skin, build, carry_history, past_half_skin, wall_mask,
+                         walls_moved)
 from .parallel import row_blocks
 from .timestep import GEAR5_CORRECTOR
 
@@ -368,7 +369,7 @@ def evaluate(frictional, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pair,
 def advance(n_steps, scheme, frictional, dt, step0,
             pos, vel, acc, d3, d4, d5, omega, alpha, o3, o4, o5,
             radius, mass, inv_mass, inertia, inv_inertia, gravity,
-            nl_start, nl_j, xi_pair, nl_ref, skin,
+            nl_start, nl_j, xi_pair, nl_ref, skin, skin_min, skin_max,
             w_normal, w_offset0, w_speed, w_vel, w_offset, w_mask, w_ref, xi_wall, wall_force,
             kn_coef, kt_coef, hertz, gamma_n, gamma_t, mu, max_overlap,
             force, torque, wall_work, n_threads=1):
@@ -377,7 +378,7 @@ def advance(n_steps, scheme, frictional, dt, step0,
     Wall ``w`` sits at ``w_offset0[w] + w_speed[w] * t`` with ``t = (step0 + k) dt`` the
     stage time, so a resumed run puts walls exactly where an uninterrupted one does. Returns
     ``(steps_done, status, max_overlap_ratio, particle, kinetic_energy, nl_start, nl_j,
-    xi_pair, nl_ref, rebuilds)`` (the ratio is the largest over the steps done, or the
+    xi_pair, nl_ref, rebuilds, skin)`` (the ratio is the largest over the steps done, or the
     offending step's for the guard); status is DONE, OVERLAP or NONFINITE (the guard: the
     state is that after the offending step; after NONFINITE the positions and velocities
     may already be predicted for the next one). ``wall_work[0]`` accumulates the work (J)
@@ -397,7 +398,10 @@ def advance(n_steps, scheme, frictional, dt, step0,
     the arrays it passed in stay alive until it returns, and a second rebuild in the same
     call would hold three lists at once. Where in a run the list is rebuilt does not change
     the results: the forces come from the pairs in contact, in row order, and every valid
-    list holds all of them (and every valid wall mask all the wall contacts).
+    list holds all of them (and every valid wall mask all the wall contacts). So each new
+    list takes its own skin (m), :func:`granular.neighbours.adaptive_skin` of the velocities
+    between ``skin_min`` and ``skin_max``: ``skin`` is that of the list passed in, the one
+    returned that of the list returned.
 
     ``n_threads`` 1 runs the serial kernels; more run the parallel ones on that many fixed
     blocks (:mod:`granular.parallel`), the same result up to the order of summation.
@@ -471,16 +475,17 @@ def advance(n_steps, scheme, frictional, dt, step0,
         peak = max(peak, worst)
         if not np.isfinite(ke):
             return (k + 1, NONFINITE, worst, worst_p, ke, nl_start, nl_j, xi_pair, nl_ref,
-                    rebuilds)
+                    rebuilds, skin)
         if worst > max_overlap:
             return (k + 1, OVERLAP, worst, worst_p, ke, nl_start, nl_j, xi_pair, nl_ref,
-                    rebuilds)
+                    rebuilds, skin)
         # a moving wall half the skin from where the wall mask was made, at the next force
         # evaluation: rebuild too (the mask holds while walls and particles each move less)
         t_after = (step0 + k + 2) * dt
         if not rebuild and n_walls > 0:
             rebuild = walls_moved(w_offset0, w_speed, t_after, w_ref, skin)
         if rebuild:
+            skin = adaptive_skin(vel, dt, skin_min, skin_max)
             nl_start, nl_j, xi_pair = rebuild_list(pos, radius, skin, frictional,
                                                    nl_start, nl_j, xi_pair, nl_ref)
             for w in range(n_walls):
@@ -493,4 +498,4 @@ def advance(n_steps, scheme, frictional, dt, step0,
                 far = far_capacity(nl_start, nl_j, rows)
                 far_j = np.empty((n_threads, far), dtype=np.int64)
                 far_f = np.empty((n_threads, far, 6))
-    return last, DONE, peak, worst_p, ke, nl_start, nl_j, xi_pair, nl_ref, rebuilds
+    return last, DONE, peak, worst_p, ke, nl_start, nl_j, xi_pair, nl_ref, rebuilds, skin

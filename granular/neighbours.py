@@ -256,6 +256,27 @@ def place_history(nl_start, nl_j, first, second, xi, out):
     return missing
 
 
+SKIN_STEPS = 5
+"""Steps the fastest particle needs to cross half of a widened skin (:func:`adaptive_skin`)."""
+
+
+@njit(cache=True)
+def adaptive_skin(vel, dt, skin_min, skin_max):
+    """Skin (m) for a list built now, from the velocities (m/s) and the step ``dt`` (s):
+    ``skin_min``, or wide enough that the fastest particle needs :data:`SKIN_STEPS` steps to
+    move half of it, at most ``skin_max``. Falling particles cross a narrow skin in a step or
+    two, so the list would be rebuilt nearly every step; a packing at rest keeps the narrow
+    one, whose list holds fewer pairs. (The forces do not depend on the list: any skin gives
+    the same results.)"""
+    v2 = 0.0
+    for i in range(vel.shape[0]):
+        v2 = max(v2, vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
+    wide = 2.0 * SKIN_STEPS * dt * np.sqrt(v2)
+    if not wide > skin_min:       # also for a NaN speed: the guard reports it
+        return skin_min
+    return min(wide, skin_max)
+
+
 @njit(cache=True)
 def needs_rebuild(pos, ref, vel, dt, skin):
     """True when some particle may pass ``skin/2`` from its position at the last build

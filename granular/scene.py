@@ -137,7 +137,8 @@ class Integrator:
     """Time integration: scheme 'gear5' or 'verlet'; dt in s or 'auto'; dt_fraction of the
     shortest contact period used when dt is 'auto', None for the scheme's
     :data:`granular.timestep.DEFAULT_DT_FRACTION` (:attr:`auto_fraction`); max_impact_velocity (m/s) for the Hertz
-    auto dt, None = estimated by the engine; skin (m) of the Verlet list, None = engine default."""
+    auto dt, None = estimated by the engine; skin (m) of the Verlet list at rest
+    (widened up to 3x while particles move fast), None = engine default (0.3 R_max)."""
 
     scheme: str
     dt: float | str

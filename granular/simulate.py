@@ -29,6 +29,7 @@ log = logging.getLogger("granular")
 
 _AXIS = {"x": 0, "y": 1, "z": 2}
 _DEFAULT_SKIN = 0.3   # of the largest radius: fewer rebuilds while particles fall fast
+SKIN_GROWTH = 3.0     # the widest skin, over the narrowest (neighbours.adaptive_skin)
 
 ENERGY = 4            # guard status of an energy jump (checked here at samples, not in advance)
 
@@ -163,8 +164,11 @@ class Engine:
                 # stage fall on their nominal times (the step only gets smaller)
                 dt = align / math.ceil(align / dt * (1.0 - 1e-12))
         self.dt = float(dt)
-        self.skin = (scene.integrator.skin if scene.integrator.skin is not None
-                     else _DEFAULT_SKIN * float(self.radius.max()))
+        # the list's skin (m) grows while particles move fast (neighbours.adaptive_skin)
+        self.skin_min = (scene.integrator.skin if scene.integrator.skin is not None
+                         else _DEFAULT_SKIN * float(self.radius.max()))
+        self.skin_max = SKIN_GROWTH * self.skin_min
+        self.skin = self.skin_min
         self.step = 0
         self.ke = kinetic_energy(self.vel, self.omega, self.mass, self.inertia)
         self.n_rebuilds = 0
@@ -211,6 +215,7 @@ class Engine:
             self._mask_walls()
 
     def _rebuild(self):
+        self.skin = neighbours.adaptive_skin(self.vel, self.dt, self.skin_min, self.skin_max)
         start, nbr = neighbours.build(self.pos, self.radius, self.skin,
                                       len(self.nl_j) + len(self.nl_j) // 8 + 64)
         if self.frictional:
@@ -332,13 +337,14 @@ class Engine:
             target = min(end, (self.step // every + 1) * every)
             while self.step < target:
                 (done, status, worst, p, ke, self.nl_start, self.nl_j, self.xi_pair,
-                 self.nl_ref, rebuilt) = advance(
+                 self.nl_ref, rebuilt, self.skin) = advance(
                     target - self.step, self.scheme, self.frictional, self.dt, self.step,
                     self.pos, self.vel, self.acc, self.d3, self.d4, self.d5,
                     self.omega, self.alpha, self.o3, self.o4, self.o5,
                     self.radius, self.mass, self.inv_mass, self.inertia, self.inv_inertia,
                     self.gravity, self.nl_start, self.nl_j, self.xi_pair, self.nl_ref,
-                    self.skin, self.w_normal, self.w_offset0, self.w_speed, self.w_vel,
+                    self.skin, self.skin_min, self.skin_max,
+                    self.w_normal, self.w_offset0, self.w_speed, self.w_vel,
                     self.w_offset, self.w_mask, self.w_ref, self.xi_wall, self.wall_force,
                     self.kn_coef, self.kt_coef, self.hertz, c.damping_normal,
                     c.damping_tangential, c.friction, self.scene.guard.max_overlap_fraction,

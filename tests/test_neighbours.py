@@ -473,7 +473,8 @@ def test_rewind_recovers_the_history_of_the_last_good_sample_without_its_list():
     eng.run(0.03, 0.01)
     good = eng.full_state()
     assert np.count_nonzero(good["tangential_displacement"].any(axis=1)) > 20
-    eng.skin *= 3.0
+    eng.skin_min *= 3.0
+    eng.skin_max *= 3.0
     eng._rebuild()
     eng.xi_pair[:] = 0.0
     eng.xi_wall[:] = 0.0
@@ -482,3 +483,42 @@ def test_rewind_recovers_the_history_of_the_last_good_sample_without_its_list():
     for key in ("position", "contact_first", "contact_second", "contact_force",
                 "contact_point", "tangential_displacement", "wall_force"):
         np.testing.assert_array_equal(back[key], good[key], err_msg=key)
+
+
+def test_adaptive_skin_between_its_bounds():
+    """The skin of a new list: the narrowest at rest, wide enough for SKIN_STEPS steps of
+    the fastest particle over half of it, never wider than the widest; a NaN speed gives
+    the narrowest (the guard reports the NaN)."""
+    dt, lo, hi = 1e-3, 0.01, 0.03
+    vel = np.zeros((5, 3))
+    assert neighbours.adaptive_skin(vel, dt, lo, hi) == lo
+    vel[3] = [0.0, 1.2, -1.6]                                   # 2 m/s
+    assert neighbours.adaptive_skin(vel, dt, lo, hi) == pytest.approx(
+        2 * neighbours.SKIN_STEPS * dt * 2.0)
+    vel[1] = [0.0, 0.0, -50.0]
+    assert neighbours.adaptive_skin(vel, dt, lo, hi) == hi
+    vel[2] = [np.nan, 0.0, 0.0]
+    assert neighbours.adaptive_skin(vel[2:3], dt, lo, hi) == lo
+
+
+def test_adaptive_skin_widens_while_falling_and_changes_no_result():
+    """Particles falling from up to 1.2 m: the list's skin widens with their speed (fewer
+    rebuilds), and the run is bit for bit that of a fixed skin (the forces come from the
+    contacts, which every valid list holds)."""
+    from tests.scenes import tiny
+    m = tiny()
+    m["particles"]["count"] = 48                     # 12 layers of the 0.1 m grid
+    scene = Scene.from_mapping(m)
+    p = generate.particles(scene)
+    wide, fixed = simulate.Engine(scene, p), simulate.Engine(scene, p)
+    fixed.skin_max = fixed.skin_min
+    skins = []
+    wide.run(1.0, 0.02, lambda e: skins.append(e.skin))
+    fixed.run(1.0, 0.02)
+    for name in ("pos", "vel", "omega", "force", "torque", "wall_force"):
+        np.testing.assert_array_equal(getattr(wide, name), getattr(fixed, name), err_msg=name)
+    np.testing.assert_array_equal(wide.contacts()["tangential_displacement"],
+                                  fixed.contacts()["tangential_displacement"])
+    assert max(skins) > 1.25 * wide.skin_min
+    assert fixed.skin == fixed.skin_min
+    assert wide.n_rebuilds < fixed.n_rebuilds
