@@ -435,21 +435,15 @@ class Engine:
                                                    good["angular_velocity"])
         self.w_offset[:] = self.w_offset0 + self.w_speed * self.time
         step, first, second, xi_pairs, walls, xi_walls = self._good_history
+        self.xi_pair[:], self.xi_wall[:] = 0.0, 0.0
+        self._rebuild()                  # a list (and wall mask) of the good positions
         if step == self.step:
-            # a list of the good positions holds every pair with a history (in contact there,
-            # or a hair apart after the corrector); the forces do not depend on which list
-            self.nl_start, self.nl_j = neighbours.build(self.pos, self.radius, self.skin)
-            self.nl_ref = self.pos.copy()
-            self.xi_pair = np.zeros((len(self.nl_j) if self.frictional else 0, 3))
-            if self.frictional:
-                neighbours.place_history(self.nl_start, self.nl_j, first, second, xi_pairs,
-                                         self.xi_pair)
-            self.xi_wall = np.zeros_like(self.xi_wall)
+            # that list holds every pair with a history (in contact there, or a hair apart
+            # after the corrector), and the forces do not depend on which list
+            neighbours.place_history(self.nl_start, self.nl_j, first, second, xi_pairs,
+                                     self.xi_pair)
             self.xi_wall.reshape(-1, 3)[walls] = xi_walls
-            self._mask_walls()
-        else:   # the history went with a state set from outside (a resumed checkpoint)
-            self.xi_pair[:], self.xi_wall[:] = 0.0, 0.0
-            self._rebuild()
+        # else the history went with a state set from outside (a resumed checkpoint)
         self._evaluate()
         self.ke = kinetic_energy(self.vel, self.omega, self.mass, self.inertia)
         self.last_good = self.full_state()
