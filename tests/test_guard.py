@@ -206,3 +206,35 @@ def test_wall_work_balances_an_undamped_push():
     e = eng.energies()
     assert e["wall_work"] > 0.01 * e["kinetic"] > 0.0
     assert e["kinetic"] + e["elastic"] - e0["kinetic"] == pytest.approx(e["wall_work"], rel=1e-3)
+
+
+@pytest.mark.parametrize("scheme", ["gear5", "verlet"])
+def test_an_overlap_stop_leaves_the_corrected_state_of_its_step(scheme, monkeypatch):
+    """A step's pass already predicts the next step (granular.integrate._step_rows); when the
+    overlap guard stops at that step the prediction is taken back: the engine fails in the
+    corrected state of the offending step, that of a run of as many steps with the guard off
+    (to rounding)."""
+    scene, p = scenes.packing(0.3, scheme)
+    p = dict(p, velocity=p["velocity"] + [0.0, 0.0, -1.0])     # pressed into the floor
+    start = simulate.Engine(scene, p)._largest_overlap()
+    tight = scene.updated({"guard": {"max_overlap_fraction": 1.2 * start,
+                                     "max_energy_jump": None}})
+    seen = {}
+
+    def record(self, status, worst, particle, energy=None):
+        seen.update(step=self.step, status=status, worst=worst,
+                    **{k: getattr(self, k).copy() for k in ("pos", "vel", "omega", "acc",
+                                                            "d3", "alpha")})
+        raise RuntimeError("stopped")
+
+    monkeypatch.setattr(simulate.Engine, "_fail", record)
+    eng = simulate.Engine(tight, p)
+    with pytest.raises(RuntimeError, match="stopped"):
+        eng.run(400 * eng.dt, 400 * eng.dt)
+    assert seen["status"] == simulate.OVERLAP and 1 < seen["step"] < 400
+    ref = simulate.Engine(scene.updated({"guard": {"max_overlap_fraction": 0.5}}), p)
+    ref.run(seen["step"] * ref.dt, 400 * ref.dt)
+    assert seen["worst"] > 1.2 * start
+    for name in ("pos", "vel", "omega", "acc", "alpha") + (("d3",) if scheme == "gear5" else ()):
+        want = getattr(ref, name)
+        assert np.abs(seen[name] - want).max() <= 1e-12 * np.abs(want).max(), name
