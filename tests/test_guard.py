@@ -210,10 +210,10 @@ def test_wall_work_balances_an_undamped_push():
 
 @pytest.mark.parametrize("scheme", ["gear5", "verlet"])
 def test_an_overlap_stop_leaves_the_corrected_state_of_its_step(scheme, monkeypatch):
-    """A step's pass already predicts the next step (granular.integrate._step_rows); when the
-    overlap guard stops at that step the prediction is taken back: the engine fails in the
-    corrected state of the offending step, that of a run of as many steps with the guard off
-    (to rounding)."""
+    """A step's corrector pass also runs the next step's predictor
+    (granular.integrate._finish_rows), but not after a step the overlap guard stops: the
+    engine fails in the corrected state of the offending step, that of a run of as many steps
+    with the guard off (to rounding: a code that took a prediction back would pass too)."""
     scene, p = scenes.packing(0.3, scheme)
     p = dict(p, velocity=p["velocity"] + [0.0, 0.0, -1.0])     # pressed into the floor
     start = simulate.Engine(scene, p)._largest_overlap()
