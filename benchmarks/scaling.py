@@ -75,26 +75,14 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 COPIES = {2000: 1, 8000: 2, 32000: 4, 128000: 8, 512000: 16}
 
+sys.path.insert(0, HERE)
+from paper_state import settled_state  # noqa: E402
+
 
 def _scene(mu):
     from granular.scene import Scene
     return Scene.from_mapping({"contact": {"friction": mu},
                                "integrator": {"scheme": "gear5", "dt": DT}})
-
-
-def source_state(mu, folder, cache_dir):
-    """The paper's settled state for friction ``mu`` as a state dict: from the workflow's
-    ``settled.nc`` if present, else settled here once and kept in ``cache_dir``."""
-    from granular import datasets, simulate
-    path = os.path.join(folder, f"paper_mu{mu:g}", "settled.nc")
-    if not os.path.exists(path):
-        path = os.path.join(cache_dir, f"settled_mu{mu:g}.nc")
-        if not os.path.exists(path):
-            from granular.scene import Scene
-            result = simulate.settle(Scene.from_mapping({"contact": {"friction": mu}}))
-            datasets.write(datasets.settle_dataset(result), path, "settle", {"mu": mu},
-                           title="benchmarks/scaling.py: settled paper scene")
-    return datasets.state_from_dataset(datasets.open_dataset(path, "settle"))
 
 
 def tile(state, nx, ny):
@@ -295,7 +283,7 @@ def main():
         return
     with tempfile.TemporaryDirectory() as tmp:
         for mu in args.friction:
-            state = source_state(mu, args.settled_dir, tmp)
+            state = settled_state(mu, args.settled_dir)
             source = os.path.join(tmp, f"source_mu{mu:g}.npz")
             np.savez(source, **{k: (np.array(v, dtype=str) if k == "wall_labels" else v)
                                 for k, v in state.items()

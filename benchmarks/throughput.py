@@ -16,17 +16,11 @@ import time
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
-from granular import datasets, simulate  # noqa: E402
+from granular import simulate  # noqa: E402
 from granular.scene import Scene  # noqa: E402
+from paper_state import settled_state  # noqa: E402
 
 DT = 1e-4
-
-
-def settled_state(mu, folder):
-    path = os.path.join(folder, f"paper_mu{mu:g}", "settled.nc")
-    if os.path.exists(path):
-        return datasets.state_from_dataset(datasets.open_dataset(path, "settle"))
-    return simulate.settle(Scene.from_mapping({"contact": {"friction": mu}})).state
 
 
 def run_case(state, mu, scheme, steps):
