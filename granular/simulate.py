@@ -21,7 +21,7 @@ import numpy as np
 from . import allocator, generate, neighbours, parallel, stress
 from .contact import count_contacts
 from .integrate import (DONE, NONFINITE, OVERLAP, REBUILD, SCHEMES, advance, elastic_energy,
-                        evaluate, kinetic_energy)
+                        evaluate, kinetic_energy, rebuild_list)
 from .scene import WALL_LABELS, defaults
 from .timestep import auto_dt, choose_dt, law_coefficients, time_scales
 
@@ -188,6 +188,7 @@ class Engine:
         self.nl_start, self.nl_j = np.zeros(n + 1, dtype=np.int64), np.zeros(0, dtype=np.int64)
         self.xi_pair = np.zeros((0, 3))
         self._set_walls(self.walls)
+        self.nl_ref = np.empty_like(self.pos)     # where the list was built, set by _rebuild
         self._rebuild()
         if "contact_first" in particles:
             self._restore_history(particles)
@@ -216,13 +217,9 @@ class Engine:
 
     def _rebuild(self):
         self.skin = neighbours.adaptive_skin(self.vel, self.dt, self.skin_min, self.skin_max)
-        start, nbr = neighbours.build(self.pos, self.radius, self.skin,
-                                      len(self.nl_j) + len(self.nl_j) // 8 + 64)
-        if self.frictional:
-            self.xi_pair = neighbours.carry_history(self.nl_start, self.nl_j, self.xi_pair,
-                                                    start, nbr)
-        self.nl_start, self.nl_j = start, nbr
-        self.nl_ref = self.pos.copy()
+        self.nl_start, self.nl_j, self.xi_pair = rebuild_list(
+            self.pos, self.radius, self.skin, self.frictional, self.nl_start, self.nl_j,
+            self.xi_pair, self.nl_ref)
         self.n_rebuilds += 1
         self._mask_walls()
 
