@@ -7,8 +7,21 @@ when the callee's arguments changed). So unless the user chose a folder
 (``NUMBA_CACHE_DIR``), the kernels are cached under
 ``granular/__pycache__/numba-<hash of every granular/*.py>``: any change to the package
 starts a fresh cache, and the folders of earlier sources are removed.
+
+numba's cache is not safe for processes that compile at once (numba issue #4807): saving a
+new overload of a kernel reads the index, takes the first free data-file number, writes the
+index and then the data. Two processes saving different overloads of one kernel together
+(two workflow jobs on a cold cache) take the same number, and the index can end up naming the
+other overload's machine code: the next run that loads it crashes (a segmentation fault in
+the first step). :func:`lock_numba_cache` makes every save and load of a cache under the
+chosen folder hold a lock on a file there (``fcntl.flock``: exclusive to save, shared to
+load), so saves happen one at a time and a load never sees an index entry whose data is not
+yet written.
 """
 
+import contextlib
+
+import functools
 import hashlib
 import os
 import shutil
@@ -47,3 +60,58 @@ def use_source_keyed_cache():
     if "numba" in sys.modules:                      # imported before granular
         sys.modules["numba"].config.CACHE_DIR = str(folder)
     return folder
+
+
+LOCK_NAME = ".granular-cache.lock"
+
+
+@contextlib.contextmanager
+def _flock(folder, exclusive):
+    """Hold ``fcntl.flock`` on ``folder/LOCK_NAME`` (made if absent) while in the block."""
+    import fcntl
+    fd = os.open(os.path.join(folder, LOCK_NAME), os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+        yield
+    finally:
+        os.close(fd)             # closing the descriptor releases the lock
+
+
+def _locked(method, exclusive):
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        root = _lock_root(self._cache_path)
+        if root is None:
+            return method(self, *args, **kwargs)
+        with _flock(root, exclusive):
+            return method(self, *args, **kwargs)
+    wrapper._granular_locked = True
+    return wrapper
+
+
+def _lock_root(cache_path):
+    """The folder holding the lock for a numba cache at ``cache_path``: numba's cache folder
+    (``NUMBA_CACHE_DIR``, granular's or the user's) when the path lies under it, else None
+    (other caches are left as numba keeps them)."""
+    import numba
+    root = numba.config.CACHE_DIR
+    if not root:
+        return None
+    root = os.path.abspath(root)
+    path = os.path.abspath(cache_path)
+    return root if os.path.commonpath([root, path]) == root else None
+
+
+def lock_numba_cache():
+    """Make numba's cache saves and loads under its cache folder hold the folder's lock
+    (exclusive to save, shared to load); once per process, before any kernel is loaded.
+    Without ``fcntl`` (not POSIX) numba is left as it is. Returns whether the lock is on."""
+    try:
+        import fcntl  # noqa: F401
+    except ImportError:
+        return False
+    from numba.core.caching import IndexDataCacheFile as cache_file
+    if not getattr(cache_file.save, "_granular_locked", False):
+        cache_file.save = _locked(cache_file.save, exclusive=True)
+        cache_file.load = _locked(cache_file.load, exclusive=False)
+    return True

@@ -40,6 +40,10 @@ deterministic for a given thread count, the serial result up to the order of sum
 import numpy as np
 from numba import njit, prange
 
+from ._kernel_cache import lock_numba_cache
+
+lock_numba_cache()   # saves to numba's cache one process at a time (granular._kernel_cache)
+
 # The kernels let LLVM fuse a multiply and an add into one FMA instruction (numba's fastmath
 # flag "contract" alone: no reassociation, no approximate division or root, so every sum is
 # still taken in the order written). The law and the integrators are chains of a*b + c:

@@ -22,6 +22,10 @@ surviving pair its tangential displacement in one merge pass when the list is re
 import numpy as np
 from numba import njit
 
+from ._kernel_cache import lock_numba_cache
+
+lock_numba_cache()   # saves to numba's cache one process at a time (granular._kernel_cache)
+
 # Cells are never more than this many per particle (plus a floor): a few particles flying far
 # apart must not allocate a huge empty grid.
 _CELLS_PER_PARTICLE = 8

@@ -33,6 +33,10 @@ import os
 import numpy as np
 from numba import njit
 
+from ._kernel_cache import lock_numba_cache
+
+lock_numba_cache()   # saves to numba's cache one process at a time (granular._kernel_cache)
+
 log = logging.getLogger("granular")
 
 _requested = None

@@ -46,3 +46,87 @@ def test_a_folder_the_user_chose_is_kept(tmp_path, monkeypatch):
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "mine"))
     assert kc.use_source_keyed_cache() is None
     assert os.environ["NUMBA_CACHE_DIR"] == str(tmp_path / "mine")
+
+
+# Two processes save different overloads of one kernel in the interleaving that breaks
+# numba's own cache (issue #4807): both read the index before either writes it, A writes its
+# index, B writes its index and data, A writes its data. Unlocked, both take data file 1 and
+# the index names A's machine code for B's overload. Each step waits for the other process's
+# signal file; a wait gives up after WAIT s, so that with the lock (B blocked until A is done)
+# the script still ends.
+RACER = r"""
+import os, sys, time
+role, folder = sys.argv[1], sys.argv[2]
+WAIT = 1.5
+
+def signal(name):
+    open(os.path.join(folder, name), "w").close()
+
+def wait(name):
+    t0 = time.monotonic()
+    while not os.path.exists(os.path.join(folder, name)) and time.monotonic() - t0 < WAIT:
+        time.sleep(0.01)
+
+import numba
+from numba.core.caching import IndexDataCacheFile
+from granular._kernel_cache import lock_numba_cache
+if os.environ.get("RACE_LOCK") == "1":
+    lock_numba_cache()
+save_index, save_data = IndexDataCacheFile._save_index, IndexDataCacheFile._save_data
+
+def patched_index(self, overloads):
+    if role == "a":
+        signal("a_read"); wait("b_read")
+        save_index(self, overloads); signal("a_index")
+    else:
+        signal("b_read"); wait("a_index")
+        save_index(self, overloads)
+
+def patched_data(self, name, data):
+    if role == "a":
+        wait("b_done")
+    save_data(self, name, data)
+
+IndexDataCacheFile._save_index = patched_index
+IndexDataCacheFile._save_data = patched_data
+if role == "b":
+    wait("a_read")
+f = IndexDataCacheFile(os.path.join(folder, "cache"), "contact.kernel-10.py311", "stamp")
+f.save(("sig", role), "code of " + role)
+if role == "b":
+    signal("b_done")
+"""
+
+
+def race(tmp_path, lock):
+    import subprocess
+    import sys
+
+    from numba.core.caching import IndexDataCacheFile
+    folder = tmp_path / ("locked" if lock else "unlocked")
+    (folder / "cache").mkdir(parents=True)
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(folder), RACE_LOCK="1" if lock else "0")
+    procs = [subprocess.Popen([sys.executable, "-c", RACER, role, str(folder)], env=env)
+             for role in ("a", "b")]
+    assert [p.wait(timeout=60) for p in procs] == [0, 0]
+    f = IndexDataCacheFile(str(folder / "cache"), "contact.kernel-10.py311", "stamp")
+    return {role: f.load(("sig", role)) for role in ("a", "b")}
+
+
+def test_overloads_saved_at_once_by_two_processes_keep_their_own_code(tmp_path):
+    assert race(tmp_path, lock=True) == {"a": "code of a", "b": "code of b"}
+
+
+def test_the_race_is_real_without_the_lock(tmp_path):
+    """The interleaving above does corrupt numba's unlocked cache (else the test of the lock
+    proves nothing): B's overload loads A's code, or is lost."""
+    got = race(tmp_path, lock=False)
+    assert got["b"] != "code of b"
+
+
+def test_the_lock_is_on_in_a_process_that_loads_kernels():
+    from numba.core.caching import IndexDataCacheFile
+
+    import granular.contact  # noqa: F401
+    assert IndexDataCacheFile.save._granular_locked
+    assert IndexDataCacheFile.load._granular_locked
