@@ -67,14 +67,21 @@ LOCK_NAME = ".granular-cache.lock"
 
 @contextlib.contextmanager
 def _flock(folder, exclusive):
-    """Hold ``fcntl.flock`` on ``folder/LOCK_NAME`` (made if absent) while in the block."""
+    """Hold ``fcntl.flock`` on ``folder/LOCK_NAME`` (made if absent) while in the block. Where
+    the file cannot be made (a read-only folder) or the file system has no locks (some
+    cluster mounts), the block runs unlocked, as numba alone would run it."""
     import fcntl
-    fd = os.open(os.path.join(folder, LOCK_NAME), os.O_RDWR | os.O_CREAT, 0o666)
+    fd = None
     try:
+        fd = os.open(os.path.join(folder, LOCK_NAME), os.O_RDWR | os.O_CREAT, 0o666)
         fcntl.flock(fd, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+    except OSError:
+        pass
+    try:
         yield
     finally:
-        os.close(fd)             # closing the descriptor releases the lock
+        if fd is not None:
+            os.close(fd)         # closing the descriptor releases the lock
 
 
 def _locked(method, exclusive):

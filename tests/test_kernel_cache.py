@@ -130,3 +130,23 @@ def test_the_lock_is_on_in_a_process_that_loads_kernels():
     import granular.contact  # noqa: F401
     assert IndexDataCacheFile.save._granular_locked
     assert IndexDataCacheFile.load._granular_locked
+
+
+def test_a_file_system_without_locks_still_caches(tmp_path, monkeypatch):
+    """flock raising (a mount with no locks) leaves numba's own behaviour: saves and loads
+    go through."""
+    import fcntl
+
+    from numba.core.caching import IndexDataCacheFile
+
+    import granular.contact  # noqa: F401   (the lock is on)
+
+    def no_locks(fd, op):
+        raise OSError(38, "Function not implemented")
+    monkeypatch.setattr(fcntl, "flock", no_locks)
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))
+    (tmp_path / "cache").mkdir()
+    f = IndexDataCacheFile(str(tmp_path / "cache"), "contact.kernel-10.py311", "stamp")
+    f.save(("sig", 1), "code")
+    assert f.load(("sig", 1)) == "code"
+    assert (tmp_path / kc.LOCK_NAME).exists()
