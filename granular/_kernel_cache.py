@@ -20,7 +20,6 @@ yet written.
 """
 
 import contextlib
-
 import functools
 import hashlib
 import os
