@@ -8,9 +8,19 @@ was stopped by the guard or ran out of time, its last good state goes to
 
 import os
 
-from . import datasets, generate, simulate
-from .parallel import set_threads  # noqa: F401  a rule script's stages.set_threads(snakemake.threads)
-from .parallel import threads
+from . import datasets, generate
+
+# The engine and numba are imported by the stages that simulate only: a job that draws a
+# figure or writes spheres does not pay for them (about 0.35 s of its start-up).
+
+
+def __getattr__(name):
+    """``set_threads`` and ``threads`` of :mod:`granular.parallel` (a rule script's
+    ``stages.set_threads(snakemake.threads)``), imported when first asked for."""
+    if name in ("set_threads", "threads"):
+        from . import parallel
+        return getattr(parallel, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 # The scene sections each stage depends on (its dataset id hashes exactly these).
 STAGE_SECTIONS = {
@@ -33,6 +43,7 @@ def parameters(scene, stage, **extra):
 def _threads_noted(ds):
     """``ds`` with the kernels' thread count as the attribute ``kernel_threads``: runs on
     different counts differ by the order of floating-point summation (granular.parallel)."""
+    from .parallel import threads
     return ds.assign_attrs(kernel_threads=threads())
 
 
@@ -58,12 +69,14 @@ def _load_state(path, stage):
 
 def run_generate(scene, out):
     """Write ``initial.nc``: the generated (or explicit) particles and their contacts."""
+    from . import simulate
     eng = simulate.Engine(scene, generate.particles(scene))
     return datasets.write(datasets.state_dataset(eng.full_state()), out, "generate",
                           parameters(scene, "generate"), title=f"{scene.name}: initial state")
 
 
 def _run(scene, stage, out, parents, fn):
+    from . import simulate
     try:
         return fn()
     except simulate.SimulationError as err:
@@ -87,6 +100,7 @@ def _checkpointed(scene, stage, out, parents, fn, write):
     """Run ``fn(checkpoint)`` and ``write(result)``; the checkpoint is removed once the
     output is written or the run has failed for good, and kept when the process is killed
     or interrupted (Ctrl-C), for the rerun to resume from."""
+    from . import simulate
     ckpt = checkpoint_for(scene, stage, out, parents)
     try:
         result = _run(scene, stage, out, parents, lambda: fn(ckpt))
@@ -101,6 +115,7 @@ def _checkpointed(scene, stage, out, parents, fn, write):
 def run_settle(scene, out, initial=None, progress_every=5.0):
     """Write ``settled.nc`` from ``initial`` (a state file) or from freshly generated
     particles, resuming from ``<out>.checkpoint.npz`` when a killed run left one."""
+    from . import simulate
     parents, particles = (), None
     if initial is not None:
         particles, pid = _load_state(initial, ("generate",))
@@ -115,6 +130,7 @@ def run_settle(scene, out, initial=None, progress_every=5.0):
 
 def run_compact(scene, settled, out, progress_every=5.0):
     """Write ``compaction.nc`` from a settled state file."""
+    from . import simulate
     state, pid = _load_state(settled, ("settle",))
     return _checkpointed(
         scene, "compact", out, (pid,),
@@ -126,6 +142,7 @@ def run_compact(scene, settled, out, progress_every=5.0):
 
 def run_trajectory(scene, out, duration, interval, initial=None, progress_every=5.0):
     """Write a trajectory file: the full state every ``interval`` (s) for ``duration`` (s)."""
+    from . import simulate
     parents, particles = (), generate.particles(scene)
     if initial is not None:
         particles, pid = _load_state(initial, ("generate", "settle", "compact"))
