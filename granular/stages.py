@@ -11,7 +11,7 @@ import os
 from . import datasets, generate
 
 # The engine and numba are imported by the stages that simulate only: a job that draws a
-# figure or writes spheres does not pay for them (about 0.35 s of its start-up).
+# figure or writes spheres does not pay for them (0.35-0.45 s of its start-up).
 
 
 def __getattr__(name):
