@@ -52,12 +52,13 @@ def test_a_folder_the_user_chose_is_kept(tmp_path, monkeypatch):
 # numba's own cache (issue #4807): both read the index before either writes it, A writes its
 # index, B writes its index and data, A writes its data. Unlocked, both take data file 1 and
 # the index names A's machine code for B's overload. Each step waits for the other process's
-# signal file; a wait gives up after WAIT s, so that with the lock (B blocked until A is done)
+# signal file (each comes in milliseconds unless the lock holds B back); a wait gives up after
+# WAIT s, so that with the lock (B blocked until A is done)
 # the script still ends.
 RACER = r"""
 import os, sys, time
 role, folder = sys.argv[1], sys.argv[2]
-WAIT = 1.5
+WAIT = 5.0
 
 def signal(name):
     open(os.path.join(folder, name), "w").close()
