@@ -53,8 +53,7 @@ def test_a_folder_the_user_chose_is_kept(tmp_path, monkeypatch):
 # index, B writes its index and data, A writes its data. Unlocked, both take data file 1 and
 # the index names A's machine code for B's overload. Each step waits for the other process's
 # signal file (each comes in milliseconds unless the lock holds B back); a wait gives up after
-# WAIT s, so that with the lock (B blocked until A is done)
-# the script still ends.
+# WAIT s, so that with the lock (B blocked until A is done) the script still ends.
 RACER = r"""
 import os, sys, time
 role, folder = sys.argv[1], sys.argv[2]
