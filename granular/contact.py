@@ -195,13 +195,14 @@ def frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pa
     Written for the cost per pair with every floating-point operation as the law states it
     (the results are those of the plain loop bit for bit): particle i's state is read once
     per row and its force and torque summed in registers, in the same order as into the
-    arrays (no partner of the row is i itself); the partner index is unsigned and the rows
-    start at 0 or later, so no index needs a negative-index correction; no division checks
-    for zero (``error_model="numpy"``: a zero distance gives non-finite forces, which the
-    guard reports); the largest overlap ratio is only divided out when it may be a new
-    maximum (``h > worst min(R_i, R_j)``, with a margin far above rounding, lets through
-    every case where ``h / min(R_i, R_j) > worst``); a history that is already zero is not
-    written again (for most list pairs and wall slots it stays zero)."""
+    arrays (no partner of the row is i itself); the partner and list indices are unsigned
+    and the rows start at 0 or later, so no index needs a negative-index correction (the
+    list index unsigned too: 1-2 %); no division checks for zero (``error_model="numpy"``: a
+    zero distance gives non-finite forces, which the guard reports); the largest overlap
+    ratio is only divided out when it may be a new maximum (``h > worst min(R_i, R_j)``,
+    with a margin far above rounding, lets through every case where ``h / min(R_i, R_j) >
+    worst``); a history that is already zero is not written again (for most list pairs and
+    wall slots it stays zero)."""
     n_walls = w_offset.shape[0]
     record = rec_first.shape[0] > 0
     n_rec = 0
@@ -216,7 +217,8 @@ def frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pa
         oix, oiy, oiz = omega[i, 0], omega[i, 1], omega[i, 2]
         fix, fiy, fiz = force[i, 0], force[i, 1], force[i, 2]
         tix, tiy, tiz = torque[i, 0], torque[i, 1], torque[i, 2]
-        for k in range(nl_start[i], nl_start[i + 1]):
+        for kk in range(nl_start[i], nl_start[i + 1]):
+            k = np.uint64(kk)
             jj = nl_j[k]
             j = np.uint64(jj)
             dx = pix - pos[j, 0]
@@ -408,7 +410,8 @@ def frictionless_rows(i0, i1, pos, vel, radius, mass, nl_start, nl_j,
         pix, piy, piz = pos[i, 0], pos[i, 1], pos[i, 2]
         uix, uiy, uiz = vel[i, 0], vel[i, 1], vel[i, 2]
         fix, fiy, fiz = force[i, 0], force[i, 1], force[i, 2]
-        for k in range(nl_start[i], nl_start[i + 1]):
+        for kk in range(nl_start[i], nl_start[i + 1]):
+            k = np.uint64(kk)
             jj = nl_j[k]
             j = np.uint64(jj)
             dx = pix - pos[j, 0]
