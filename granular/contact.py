@@ -201,8 +201,9 @@ def frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pa
     zero distance gives non-finite forces, which the guard reports); the largest overlap
     ratio is only divided out when it may be a new maximum (``h > worst min(R_i, R_j)``,
     with a margin far above rounding, lets through every case where ``h / min(R_i, R_j) >
-    worst``); a history that is already zero is not written again (for most list pairs and
-    wall slots it stays zero)."""
+    worst``); a wall slot's history that is already zero is not written again (most stay
+    zero), while a pair's is zeroed whenever apart (the lines of the list's history are
+    written for its contacts anyway: testing first cost 3-4 % of a step)."""
     n_walls = w_offset.shape[0]
     record = rec_first.shape[0] > 0
     n_rec = 0
@@ -228,7 +229,7 @@ def frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pa
             rsum = ri + rj
             d2 = dx * dx + dy * dy + dz * dz
             if d2 >= rsum * rsum:
-                if update_history and _not_zero(xi_pair[k, 0], xi_pair[k, 1], xi_pair[k, 2]):
+                if update_history:
                     xi_pair[k, 0] = 0.0
                     xi_pair[k, 1] = 0.0
                     xi_pair[k, 2] = 0.0
