@@ -35,12 +35,16 @@ forces (bit for bit) for ``mu = 0``. Each is a loop over the rows of the neighbo
 fixed blocks of rows in parallel, each writing only its own particles and listing the
 reactions on the others, which are then added in block order (:mod:`granular.parallel`:
 deterministic for a given thread count, the serial result up to the order of summation).
+From :data:`granular.prefetch.MIN_PARTICLES` particles on, each row also prefetches the state
+of the furthest partner of the row :data:`granular.prefetch.ROWS_AHEAD` rows on, which a row
+reaches before the hardware prefetchers do (:mod:`granular.prefetch`; no value changes).
 """
 
 import numpy as np
 from numba import njit, prange
 
 from ._kernel_cache import lock_numba_cache
+from .prefetch import MIN_PARTICLES, ROWS_AHEAD, prefetch
 
 lock_numba_cache()   # saves to numba's cache one process at a time (granular._kernel_cache)
 
@@ -129,6 +133,24 @@ def _worst_overlap(h, rmin, i, worst, worst_p):
     return worst, worst_p
 
 
+@njit(cache=True, fastmath=FMA, inline="always")
+def _prefetch_ahead(i, nl_start, nl_j, radius, mass, pos, vel, force):
+    """Prefetch (:func:`granular.prefetch.prefetch`) the state of the furthest partner of row
+    ``i + ROWS_AHEAD`` (the rows are sorted: its last entry, which is usually the first row to
+    reach that particle). Returns that particle, or -1 when the row is past the list or
+    empty."""
+    r = i + ROWS_AHEAD
+    if r >= nl_start.shape[0] - 1 or nl_start[r + 1] == nl_start[r]:
+        return -1
+    p = nl_j[nl_start[r + 1] - 1]
+    prefetch(radius, p)
+    prefetch(mass, p)
+    prefetch(pos, 3 * p)
+    prefetch(vel, 3 * p)
+    prefetch(force, 3 * p)
+    return p
+
+
 @njit(cache=True, fastmath=FMA)
 def count_contacts(pos, radius, nl_start, nl_j, w_normal, w_offset):
     """Number of the contacts the kernels record at this state (pairs of the list in touch,
@@ -205,12 +227,18 @@ def frictional_rows(i0, i1, pos, vel, omega, radius, mass, nl_start, nl_j, xi_pa
     zero), while a pair's is zeroed whenever apart (the lines of the list's history are
     written for its contacts anyway: testing first cost 3-4 % of a step)."""
     n_walls = w_offset.shape[0]
+    far = pos.shape[0] >= MIN_PARTICLES      # the state outgrows the caches: prefetch
     record = rec_first.shape[0] > 0
     n_rec = 0
     n_far = 0
     worst = 0.0
     worst_p = -1
     for i in range(max(i0, 0), i1):
+        if far:
+            ahead = _prefetch_ahead(i, nl_start, nl_j, radius, mass, pos, vel, force)
+            if ahead >= 0:
+                prefetch(omega, 3 * ahead)
+                prefetch(torque, 3 * ahead)
         ri = radius[i]
         mi = mass[i]
         pix, piy, piz = pos[i, 0], pos[i, 1], pos[i, 2]
@@ -400,12 +428,15 @@ def frictionless_rows(i0, i1, pos, vel, radius, mass, nl_start, nl_j,
     """:func:`forces_frictionless` over the rows ``i0 <= i < i1`` only (as, and written as,
     :func:`frictional_rows`; ``far_f`` columns 3-5 unused)."""
     n_walls = w_offset.shape[0]
+    far = pos.shape[0] >= MIN_PARTICLES      # the state outgrows the caches: prefetch
     record = rec_first.shape[0] > 0
     n_rec = 0
     n_far = 0
     worst = 0.0
     worst_p = -1
     for i in range(max(i0, 0), i1):
+        if far:
+            _prefetch_ahead(i, nl_start, nl_j, radius, mass, pos, vel, force)
         ri = radius[i]
         mi = mass[i]
         pix, piy, piz = pos[i, 0], pos[i, 1], pos[i, 2]

@@ -1,4 +1,5 @@
-"""The contact kernels: the frictionless kernel is the general law at mu = 0, bit for bit."""
+"""The contact kernels: the frictionless kernel is the general law at mu = 0, bit for bit, and
+prefetching (large N) changes no result."""
 
 import numpy as np
 
@@ -44,3 +45,71 @@ def test_frictionless_kernel_is_the_general_law_at_mu_0():
     for a, b in zip(rec0, rec1):
         np.testing.assert_array_equal(b, a)
     assert not t1.any() and not xi.any() and not xw.any()
+
+
+def _padded(a, extra, fill):
+    """``a`` with ``extra`` rows of ``fill`` appended (same dtype)."""
+    pad = np.full((extra,) + a.shape[1:], fill, dtype=a.dtype)
+    return np.concatenate([a, pad])
+
+
+def test_prefetching_changes_no_result():
+    """The kernels prefetch their partners' state only for N >= MIN_PARTICLES. The packing
+    of 216 spheres (history, spins and velocities random, frictional law) padded with enough
+    isolated particles to switch prefetching on (appended, in no row, touching nothing) gives
+    its particles the forces, torques, updated histories, wall forces and records it gives
+    alone, to the last bit; and the same for the frictionless kernel."""
+    from granular.prefetch import MIN_PARTICLES
+    scene, p = packing(friction=0.3)
+    eng = simulate.Engine(scene, p)
+    c = scene.contact
+    n, nw = eng.n, len(eng.w_offset)
+    extra = MIN_PARTICLES
+    rng = np.random.default_rng(7)
+    xi0 = rng.normal(0.0, 1e-5, (len(eng.nl_j), 3))
+    xw0 = rng.normal(0.0, 1e-5, (n, nw, 3))
+    centre = 0.5 * (np.asarray(scene.box.lower) + np.asarray(scene.box.upper))
+    m = contact.count_contacts(eng.pos, eng.radius, eng.nl_start, eng.nl_j, eng.w_normal,
+                               eng.w_offset)
+    assert m > n
+
+    def frictional(pad):
+        grow = (lambda a, fill=0.0: _padded(a, extra, fill)) if pad else (lambda a, fill=0: a)
+        pos = grow(eng.pos)
+        if pad:
+            pos[n:] = centre              # inside every wall, in no row of the list
+        k = len(pos)
+        f, t, w = np.zeros((k, 3)), np.zeros((k, 3)), np.zeros((nw, 3))
+        xi, xw = xi0.copy(), grow(xw0.copy())     # both are advanced in place
+        rec = (np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int64), np.zeros((m, 3)),
+               np.zeros((m, 3)), np.zeros((m, 3)))
+        start = grow(eng.nl_start, eng.nl_start[-1])
+        out = contact.forces_frictional(
+            pos, grow(eng.vel), grow(eng.omega), grow(eng.radius, 1e-6), grow(eng.mass, 1.0),
+            start, eng.nl_j, xi, eng.w_normal, eng.w_offset, eng.w_vel, grow(eng.w_mask),
+            xw, eng.kn_coef, eng.kt_coef, eng.hertz, c.damping_normal, c.damping_tangential,
+            c.friction, eng.dt, f, t, w, True, *rec)
+        return out, f[:n], t[:n], w, xi, xw[:n], rec
+
+    def frictionless(pad):
+        grow = (lambda a, fill=0.0: _padded(a, extra, fill)) if pad else (lambda a, fill=0: a)
+        pos = grow(eng.pos)
+        if pad:
+            pos[n:] = centre
+        k = len(pos)
+        f, w = np.zeros((k, 3)), np.zeros((nw, 3))
+        rec = (np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int64), np.zeros((m, 3)),
+               np.zeros((m, 3)))
+        out = contact.forces_frictionless(
+            pos, grow(eng.vel), grow(eng.radius, 1e-6), grow(eng.mass, 1.0),
+            grow(eng.nl_start, eng.nl_start[-1]), eng.nl_j, eng.w_normal, eng.w_offset,
+            eng.w_vel, eng.kn_coef, eng.hertz, c.damping_normal, f, w, *rec)
+        return out, f[:n], w, rec
+
+    for kernel in (frictional, frictionless):
+        alone, padded = kernel(False), kernel(True)
+        assert alone[0] == padded[0] and alone[0][0] == m     # records, worst overlap, particle
+        for a, b in zip(alone[1:], padded[1:]):
+            for x, y in zip(a, b) if isinstance(a, tuple) else ((a, b),):
+                np.testing.assert_array_equal(y, x)
+    assert padded[1].any()
