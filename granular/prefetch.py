@@ -3,14 +3,15 @@ line of element ``k`` of the contiguous array ``a`` (counted flat, as ``a.reshap
 its L2 cache, and returns at once.
 
 Why the contact kernels need it. A row of the half neighbour list reads its partners j > i,
-and in a packing built layer by layer they lie a layer ahead (on the paper's grid 7-250
-particles, median 77): farther than the hardware prefetchers run ahead of the row stream,
-so once the state no longer fits the caches (N above some 30 000), the first row to reach a
-particle waits for memory. Prefetching, a few rows ahead, the state of a row's furthest
-partner (the rows are sorted, so it is the row's last entry, and usually the first row to
-reach that particle) makes the frictional force pass 1.15-1.20x faster at N = 506 880
-(paper packing tiled; A/B in one process) and leaves it as it was where the state fits in
-cache (N = 1980: 0.97-1.01x).
+and in a packing built layer by layer they lie about a layer ahead (in the paper's packing
+j - i runs from 7 to 379, median 77): farther than the hardware prefetchers run ahead of the
+row stream, so once the state no longer fits the caches the first row to reach a particle
+waits for memory. Prefetching, a few rows ahead, the state of a row's furthest partner (the
+rows are sorted, so it is the row's last entry, and usually the first row to reach that
+particle) makes the frictional force pass 1.07-1.21x faster at N = 506 880 and the
+frictionless one 1.13-1.45x (paper packing tiled; A/B in one process, best and median of 10-16
+calls); where the state fits the caches the prefetches only cost instructions, so the kernels
+leave them out below :data:`MIN_PARTICLES`.
 
 A prefetch is a hint: it never faults, changes no value, and an address outside the array
 only wastes the hint.
@@ -23,7 +24,9 @@ from numba.extending import intrinsic
 
 MIN_PARTICLES = 16384
 """The contact kernels prefetch for this many particles and more: below it the state stays
-in the caches, and the prefetches only cost instructions (0.9-0.98x at N = 1980)."""
+in the caches, and the prefetches only cost instructions (0.89-1.01x at N = 1980). Chosen
+for the 2-core machine's caches (512 KB L2 a core, a share of 32 MB L3): between N = 7 920,
+where prefetching gained nothing, and 31 680, where it did; no result depends on it."""
 
 ROWS_AHEAD = 8
 """How many rows ahead the contact kernels prefetch a row's furthest partner: about a memory
