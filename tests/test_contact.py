@@ -73,37 +73,41 @@ def test_prefetching_changes_no_result():
                                eng.w_offset)
     assert m > n
 
-    def frictional(pad):
-        grow = (lambda a, fill=0.0: _padded(a, extra, fill)) if pad else (lambda a, fill=0: a)
-        pos = grow(eng.pos)
+    def inputs(pad):
+        """The per-particle inputs (and the wall history, advanced in place: a copy), alone
+        or with the isolated particles appended."""
+        arrays = dict(pos=eng.pos, vel=eng.vel, omega=eng.omega, radius=eng.radius,
+                      mass=eng.mass, start=eng.nl_start, w_mask=eng.w_mask, xw=xw0)
         if pad:
-            pos[n:] = centre              # inside every wall, in no row of the list
-        k = len(pos)
+            fills = dict(radius=1e-6, mass=1.0, start=eng.nl_start[-1])  # empty rows
+            arrays = {k: _padded(a, extra, fills.get(k, 0)) for k, a in arrays.items()}
+            arrays["pos"][n:] = centre          # inside every wall, in no row of the list
+        arrays["xw"] = arrays["xw"].copy()
+        return arrays
+
+    def frictional(pad):
+        a = inputs(pad)
+        k = len(a["pos"])
         f, t, w = np.zeros((k, 3)), np.zeros((k, 3)), np.zeros((nw, 3))
-        xi, xw = xi0.copy(), grow(xw0.copy())     # both are advanced in place
+        xi = xi0.copy()                          # advanced in place
         rec = (np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int64), np.zeros((m, 3)),
                np.zeros((m, 3)), np.zeros((m, 3)))
-        start = grow(eng.nl_start, eng.nl_start[-1])
         out = contact.forces_frictional(
-            pos, grow(eng.vel), grow(eng.omega), grow(eng.radius, 1e-6), grow(eng.mass, 1.0),
-            start, eng.nl_j, xi, eng.w_normal, eng.w_offset, eng.w_vel, grow(eng.w_mask),
-            xw, eng.kn_coef, eng.kt_coef, eng.hertz, c.damping_normal, c.damping_tangential,
-            c.friction, eng.dt, f, t, w, True, *rec)
-        return out, f[:n], t[:n], w, xi, xw[:n], rec
+            a["pos"], a["vel"], a["omega"], a["radius"], a["mass"], a["start"], eng.nl_j, xi,
+            eng.w_normal, eng.w_offset, eng.w_vel, a["w_mask"], a["xw"], eng.kn_coef,
+            eng.kt_coef, eng.hertz, c.damping_normal, c.damping_tangential, c.friction,
+            eng.dt, f, t, w, True, *rec)
+        return out, f[:n], t[:n], w, xi, a["xw"][:n], rec
 
     def frictionless(pad):
-        grow = (lambda a, fill=0.0: _padded(a, extra, fill)) if pad else (lambda a, fill=0: a)
-        pos = grow(eng.pos)
-        if pad:
-            pos[n:] = centre
-        k = len(pos)
+        a = inputs(pad)
+        k = len(a["pos"])
         f, w = np.zeros((k, 3)), np.zeros((nw, 3))
         rec = (np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int64), np.zeros((m, 3)),
                np.zeros((m, 3)))
         out = contact.forces_frictionless(
-            pos, grow(eng.vel), grow(eng.radius, 1e-6), grow(eng.mass, 1.0),
-            grow(eng.nl_start, eng.nl_start[-1]), eng.nl_j, eng.w_normal, eng.w_offset,
-            eng.w_vel, eng.kn_coef, eng.hertz, c.damping_normal, f, w, *rec)
+            a["pos"], a["vel"], a["radius"], a["mass"], a["start"], eng.nl_j, eng.w_normal,
+            eng.w_offset, eng.w_vel, eng.kn_coef, eng.hertz, c.damping_normal, f, w, *rec)
         return out, f[:n], w, rec
 
     for kernel in (frictional, frictionless):
