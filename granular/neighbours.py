@@ -214,23 +214,37 @@ def history_rows(xi):
 
 
 @njit(cache=True)
-def history_pairs(nl_start, nl_j, xi):
-    """The pairs ``(i, j)`` (i < j) of a list with a nonzero tangential history and that
-    history (m, (M, 3)), in list order: a record of the history that does not need the list
-    it was kept in (:func:`place_history` puts it into another)."""
-    rows = history_rows(xi)
-    first = np.empty(rows.shape[0], dtype=np.int64)
-    second = np.empty(rows.shape[0], dtype=np.int64)
-    out = np.empty((rows.shape[0], 3))
+def history_pairs_into(nl_start, nl_j, xi, first, second, out):
+    """The pairs ``(i, j)`` (i < j) of a list with a nonzero tangential history, written in
+    list order into ``first``, ``second`` (int64) and their history (m) into ``out`` (C, 3),
+    as far as their capacity C goes. Returns how many pairs there are (more than C: call again
+    with larger arrays). A record of the history that does not need the list it was kept in
+    (:func:`place_history` puts it into another), into arrays the caller keeps: the engine's
+    last good sample refills the same ones (fresh ones would be faulted in page by page at
+    every sample: 0.28 us a particle at N = 506 880, against 0.05 refilled)."""
+    cap = first.shape[0]
+    m = 0
     i = 0
-    for m in range(rows.shape[0]):
-        k = rows[m]
-        while nl_start[i + 1] <= k:
-            i += 1
-        first[m] = i
-        second[m] = nl_j[k]
-        for d in range(3):
-            out[m, d] = xi[k, d]
+    for k in range(xi.shape[0]):
+        if xi[k, 0] != 0.0 or xi[k, 1] != 0.0 or xi[k, 2] != 0.0:
+            if m < cap:
+                while nl_start[i + 1] <= k:
+                    i += 1
+                first[m] = i
+                second[m] = nl_j[k]
+                for d in range(3):
+                    out[m, d] = xi[k, d]
+            m += 1
+    return m
+
+
+def history_pairs(nl_start, nl_j, xi):
+    """:func:`history_pairs_into` into new arrays of the right size: ``(first, second, xi)``
+    of the M pairs with a nonzero history, (M,), (M,) and (M, 3)."""
+    none = np.empty(0, dtype=np.int64)
+    m = history_pairs_into(nl_start, nl_j, xi, none, none, np.empty((0, 3)))
+    first, second, out = np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64), np.empty((m, 3))
+    history_pairs_into(nl_start, nl_j, xi, first, second, out)
     return first, second, out
 
 

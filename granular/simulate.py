@@ -193,6 +193,12 @@ class Engine:
         if "contact_first" in particles:
             self._restore_history(particles)
         self._initial_forces()
+        # the last good sample's copies, refilled at every sample (see _keep_good)
+        self._good_arrays = dict(position=np.empty_like(self.pos),
+                                 velocity=np.empty_like(self.vel),
+                                 angular_velocity=np.empty_like(self.omega))
+        self._good_pairs = (np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64),
+                            np.empty((0, 3)))
         self._keep_good()
 
     # -- set-up ------------------------------------------------------------------------
@@ -412,14 +418,26 @@ class Engine:
         are not in contact, their history is zero), the pairs by their particles, not by
         their rows, so that the list need not be kept with them (after a rebuild that would
         be a third list in memory while the next is built)."""
-        # the previous copies go first: both at once would be the engine's peak of memory
-        self.last_good = self._good_history = None
-        self.last_good = self.state(copy_constants=False)
-        first, second, xi_pairs = neighbours.history_pairs(self.nl_start, self.nl_j,
-                                                           self.xi_pair)
+        # The copies are kept in the same arrays from sample to sample (fresh ones would be
+        # faulted in page by page every time: 0.28 us a particle at N = 506 880, against 0.05
+        # refilling these); so ``last_good`` holds until the next sample only.
+        self.last_good = self.state(copy_constants=False, into=self._good_arrays)
+        first, second, xi_pairs = self._good_pairs
+        m = neighbours.history_pairs_into(self.nl_start, self.nl_j, self.xi_pair, first,
+                                          second, xi_pairs)
+        if m > first.shape[0]:
+            # more contacts than ever before: larger arrays, the old ones dropped first
+            self._good_pairs = self._good_history = first = second = xi_pairs = None
+            cap = m + m // 8
+            self._good_pairs = first, second, xi_pairs = (
+                np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64),
+                np.empty((cap, 3)))
+            neighbours.history_pairs_into(self.nl_start, self.nl_j, self.xi_pair, first,
+                                          second, xi_pairs)
         xi_wall = self.xi_wall.reshape(-1, 3)
         walls = neighbours.history_rows(xi_wall)
-        self._good_history = (self.step, first, second, xi_pairs, walls, xi_wall[walls])
+        self._good_history = (self.step, first[:m], second[:m], xi_pairs[:m], walls,
+                              xi_wall[walls])
 
     def _rewind_to_last_good(self):
         """Put the engine back at its last good sample and return that state with its
@@ -545,13 +563,20 @@ class Engine:
         out[self.walls.index] = self.wall_force
         return out
 
-    def state(self, copy_constants=True):
+    def state(self, copy_constants=True, into=None):
         """A copy of the particle state and stage time (dict of arrays). With
         ``copy_constants`` False the radii and masses are the engine's own arrays (a run
-        never changes them): what the guard's last good state keeps."""
+        never changes them): what the guard's last good state keeps. ``into``, a dict of
+        ``position``, ``velocity`` and ``angular_velocity`` arrays (n, 3), receives those
+        copies instead of new arrays."""
         constant = (lambda a: a.copy()) if copy_constants else (lambda a: a)  # noqa: E731
-        return dict(time=self.time, step=self.step, position=self.pos.copy(),
-                    velocity=self.vel.copy(), angular_velocity=self.omega.copy(),
+        if into is None:
+            copy = lambda a, name: a.copy()   # noqa: E731
+        else:
+            copy = lambda a, name: _copied_into(into[name], a)   # noqa: E731
+        return dict(time=self.time, step=self.step, position=copy(self.pos, "position"),
+                    velocity=copy(self.vel, "velocity"),
+                    angular_velocity=copy(self.omega, "angular_velocity"),
                     radius=constant(self.radius), mass=constant(self.mass),
                     wall_labels=list(self.walls.labels),
                     wall_position=self.walls_position_now().copy(),
@@ -566,6 +591,12 @@ class Engine:
         s.update(contacts)
         s["wall_force"] = on_walls
         return s
+
+
+def _copied_into(out, a):
+    """``a`` copied into ``out`` (same shape), which is returned."""
+    np.copyto(out, a)
+    return out
 
 
 def walls_of_state(state):

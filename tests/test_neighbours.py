@@ -485,6 +485,39 @@ def test_rewind_recovers_the_history_of_the_last_good_sample_without_its_list():
         np.testing.assert_array_equal(back[key], good[key], err_msg=key)
 
 
+def test_last_good_sample_is_the_state_and_history_at_each_sample_in_kept_arrays():
+    """At every sample the last good copy is the engine's state and pair history (by pair)
+    of that moment; it is refilled into the same arrays from sample to sample, and when
+    the contacts outgrow them (here forced by cutting them to one row) larger ones are made
+    and filled in full."""
+    from tests.scenes import packing
+    scene, particles = packing(friction=0.3)
+    eng = simulate.Engine(scene, particles)
+    refilled = 0
+    for sample in range(5):
+        if sample == 3:
+            eng._good_pairs = tuple(a[:1] for a in eng._good_pairs)
+        before = eng._good_pairs[0]
+        eng.run(0.005, 0.005)
+        step, first, second, xi, walls, xi_walls = eng._good_history
+        assert step == eng.step
+        expect = neighbours.history_pairs(eng.nl_start, eng.nl_j, eng.xi_pair)
+        assert len(expect[0]) > 20
+        for got, want in zip((first, second, xi), expect):
+            np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(walls, np.flatnonzero(eng.xi_wall.reshape(-1, 3).any(1)))
+        np.testing.assert_array_equal(xi_walls, eng.xi_wall.reshape(-1, 3)[walls])
+        for key, now in (("position", eng.pos), ("velocity", eng.vel),
+                         ("angular_velocity", eng.omega)):
+            np.testing.assert_array_equal(eng.last_good[key], now)
+            assert not np.shares_memory(eng.last_good[key], now)
+        if sample == 3:
+            assert eng._good_pairs[0] is not before and len(eng._good_pairs[0]) >= len(first)
+        elif eng._good_pairs[0] is before:
+            refilled += 1
+    assert refilled >= 3
+
+
 def test_adaptive_skin_between_its_bounds():
     """The skin of a new list: the narrowest at rest, wide enough for SKIN_STEPS steps of
     the fastest particle over half of it, never wider than the widest; a NaN speed gives
