@@ -160,16 +160,18 @@ def _reset_peak():
 
 def _engine_bytes(eng):
     """Bytes of the distinct arrays an engine holds (its state, list, history, last-good
-    copies)."""
-    seen, total = set(), 0
+    copies). An array is counted by the array that owns its memory; one that numba allocated
+    (the list and the history: its owner is numba's memory record, not an array) by the
+    largest view of it the engine holds, so a list's unused tail (at most an eighth) is left
+    out."""
+    size = {}
 
     def add(x):
-        nonlocal total
         if isinstance(x, np.ndarray):
-            base = x if x.base is None else x.base
-            if id(base) not in seen and isinstance(base, np.ndarray):
-                seen.add(id(base))
-                total += base.nbytes
+            while isinstance(x.base, np.ndarray):
+                x = x.base
+            key = id(x if x.base is None else x.base)
+            size[key] = max(size.get(key, 0), x.nbytes)
         elif isinstance(x, dict):
             for v in x.values():
                 add(v)
@@ -177,7 +179,7 @@ def _engine_bytes(eng):
             for v in x:
                 add(v)
     add(list(vars(eng).values()))
-    return total
+    return sum(size.values())
 
 
 def _warm_kernels(mu):
