@@ -215,7 +215,7 @@ def _finish_rows(i0, i1, scheme, frictional, predict, dt, pos, vel, acc, d3, d4,
     (:func:`granular.neighbours.needs_rebuild`). Returns ``(e, rebuild)``, ``e`` twice
     their kinetic energy (J), summed in particle order."""
     no_gravity = np.zeros(3)
-    scratch = np.empty((CHUNK, 3))
+    scratch = np.empty((CHUNK if scheme == GEAR5 else 0, 3))   # the corrector's da
     cx = _C0 * dt * dt / 2.0      # Gear-5's corrector on unscaled derivatives
     cv = _C1 * dt / 2.0
     c3 = 3.0 * _C3 / dt

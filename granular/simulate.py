@@ -570,14 +570,15 @@ class Engine:
         ``position``, ``velocity`` and ``angular_velocity`` arrays (n, 3), receives those
         copies instead of new arrays."""
         constant = (lambda a: a.copy()) if copy_constants else (lambda a: a)  # noqa: E731
+        moving = dict(position=self.pos, velocity=self.vel, angular_velocity=self.omega)
         if into is None:
-            copy = lambda a, name: a.copy()   # noqa: E731
+            copies = {k: a.copy() for k, a in moving.items()}
         else:
-            copy = lambda a, name: _copied_into(into[name], a)   # noqa: E731
-        return dict(time=self.time, step=self.step, position=copy(self.pos, "position"),
-                    velocity=copy(self.vel, "velocity"),
-                    angular_velocity=copy(self.omega, "angular_velocity"),
-                    radius=constant(self.radius), mass=constant(self.mass),
+            for k, a in moving.items():
+                np.copyto(into[k], a)
+            copies = {k: into[k] for k in moving}
+        return dict(time=self.time, step=self.step, **copies, radius=constant(self.radius),
+                    mass=constant(self.mass),
                     wall_labels=list(self.walls.labels),
                     wall_position=self.walls_position_now().copy(),
                     wall_velocity=self.w_vel.copy())
@@ -591,12 +592,6 @@ class Engine:
         s.update(contacts)
         s["wall_force"] = on_walls
         return s
-
-
-def _copied_into(out, a):
-    """``a`` copied into ``out`` (same shape), which is returned."""
-    np.copyto(out, a)
-    return out
 
 
 def walls_of_state(state):
