@@ -24,8 +24,8 @@ from numba import njit, prange
 
 from .contact import (FMA, far_capacity, forces_blocks, forces_frictional,
                       forces_frictionless)
-from .neighbours import (adaptive_skin, build, carry_history, past_half_skin, wall_mask,
-                         walls_moved)
+from .neighbours import (adaptive_skin, build, build_blocks, carry_history,
+                         carry_history_blocks, past_half_skin, wall_mask, walls_moved)
 from .parallel import row_blocks
 from .timestep import GEAR5_CORRECTOR
 
@@ -287,14 +287,20 @@ def _finish_blocks(parts, scheme, frictional, predict, dt,
 
 
 @njit(cache=True, fastmath=FMA)
-def rebuild_list(pos, radius, skin, frictional, nl_start, nl_j, xi_pair, nl_ref):
+def rebuild_list(pos, radius, skin, frictional, nl_start, nl_j, xi_pair, nl_ref, n_threads=1):
     """A new Verlet list at ``pos`` with the tangential history carried over (the Python
     side's ``Engine._rebuild``): ``(nl_start, nl_j, xi_pair)``; the reference positions
     ``nl_ref`` are set to ``pos`` in place (a new array would be one more while the old list
-    is still held)."""
-    start, nbr = build(pos, radius, skin, nl_j.shape[0] + nl_j.shape[0] // 8 + 64)
-    if frictional:
-        xi_pair = carry_history(nl_start, nl_j, xi_pair, start, nbr)
+    is still held). ``n_threads`` above 1 searches the rows and carries the history in that
+    many blocks in parallel: the same list and history."""
+    if n_threads > 1:
+        start, nbr = build_blocks(pos, radius, skin, nl_start, n_threads)
+        if frictional:
+            xi_pair = carry_history_blocks(nl_start, nl_j, xi_pair, start, nbr, n_threads)
+    else:
+        start, nbr = build(pos, radius, skin, nl_j.shape[0] + nl_j.shape[0] // 8 + 64)
+        if frictional:
+            xi_pair = carry_history(nl_start, nl_j, xi_pair, start, nbr)
     nl_ref[:] = pos
     return start, nbr, xi_pair
 
@@ -504,7 +510,7 @@ def advance(n_steps, scheme, frictional, dt, step0,
         if rebuild:
             skin = adaptive_skin(vel, dt, skin_min, skin_max)
             nl_start, nl_j, xi_pair = rebuild_list(pos, radius, skin, frictional,
-                                                   nl_start, nl_j, xi_pair, nl_ref)
+                                                   nl_start, nl_j, xi_pair, nl_ref, n_threads)
             for w in range(n_walls):
                 w_ref[w] = w_offset0[w] + w_speed[w] * t_after
             wall_mask(w_mask, nl_ref, radius, w_normal, w_ref, skin, xi_wall)

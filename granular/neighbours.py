@@ -17,12 +17,17 @@ triggers the rebuild: :func:`walls_moved`).
 Layout (compressed rows, sorted): the partners of particle i are ``nl_j[nl_start[i]:
 nl_start[i+1]]`` in increasing order. Sorted rows let :func:`carry_history` hand each
 surviving pair its tangential displacement in one merge pass when the list is rebuilt.
+
+On more than one thread (:mod:`granular.parallel`) a rebuild searches the rows and carries
+the history in blocks of rows in parallel (:func:`build_blocks`, :func:`carry_history_blocks`):
+a list is integers and a history is copied, so the result is the serial one exactly.
 """
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from ._kernel_cache import lock_numba_cache
+from .parallel import row_blocks
 
 lock_numba_cache()   # saves to numba's cache one process at a time (granular._kernel_cache)
 
@@ -32,16 +37,15 @@ _CELLS_PER_PARTICLE = 8
 _MIN_CELLS = 4096
 
 
-@njit(cache=True)
-def build(pos, radius, skin, capacity=0):
-    """Build the Verlet list. Returns ``(nl_start (N+1,) int64, nl_j (P,) int64)``.
-
-    ``capacity`` is the number of pairs to make room for at first (the list grows past it
-    when needed; 0: 8 per particle): a rebuild passes a little more than its previous size."""
+@njit(cache=True, inline="always")
+def _cells(pos, radius, skin):
+    """The particles sorted into cubic cells of side ``2 R_max + skin`` (m), so that every
+    partner of a particle lies in its own cell or the 26 around it: ``(dims, cid, first,
+    order, spos, srad, densest)``, the grid's cells along x, y, z, each particle's cell
+    ``(cx dims[1] + cy) dims[2] + cz``, cell c's particles at ``first[c]:first[c+1]`` of
+    ``order`` (their indices, increasing), ``spos`` and ``srad`` (their positions and radii
+    in that order), and the most particles in one cell."""
     n = pos.shape[0]
-    nl_start = np.zeros(n + 1, dtype=np.int64)
-    if n < 2:
-        return nl_start, np.zeros(0, dtype=np.int64)
     rmax = radius.max()
     lo = np.empty(3)
     hi = np.empty(3)
@@ -64,13 +68,13 @@ def build(pos, radius, skin, capacity=0):
         dims[d] = int((hi[d] - lo[d]) / cell) + 1
         total *= dims[d]
     # counting sort by cell (stable: a cell's particles in increasing index), with the
-    # positions and radii copied in that order: the search below reads each neighbouring
-    # column of three cells as one contiguous run instead of chasing a linked list through
-    # memory, and tests its candidates without branches (together 1.7-1.8x faster than the
-    # linked list in the paper's settling packing, the same list)
+    # positions and radii copied in that order: the search reads each neighbouring column
+    # of three cells as one contiguous run instead of chasing a linked list through memory,
+    # and tests its candidates without branches (together 1.7-1.8x faster than the linked
+    # list in the paper's settling packing, the same list)
     # (int32 indices and a row buffer sized by the densest cell: the temporaries are a
     # build's peak of memory, about 40 B a particle plus the cells)
-    cid = np.empty(n, dtype=np.int32)      # each particle's cell, (cx dims[1] + cy) dims[2] + cz
+    cid = np.empty(n, dtype=np.int32)
     first = np.zeros(total + 1, dtype=np.int64)
     for i in range(n):
         c = 0
@@ -97,11 +101,17 @@ def build(pos, radius, skin, capacity=0):
         spos[s, 1] = pos[i, 1]
         spos[s, 2] = pos[i, 2]
         srad[s] = radius[i]
-    cap = capacity if capacity > 0 else 8 * n + 16
-    nl_j = np.empty(cap, dtype=np.int64)
-    row = np.empty(27 * densest, dtype=np.int64)    # room for every candidate of a particle
-    m = 0
-    for i in range(n):
+    return dims, cid, first, order, spos, srad, densest
+
+
+@njit(cache=True, inline="always")
+def _search_rows(i0, i1, pos, radius, skin, dims, cid, first, order, spos, srad, row,
+                 nl_start, nl_j, m):
+    """Rows ``i0, i0+1, ...`` of the list, from the cells of :func:`_cells`, written into
+    ``nl_j`` from entry ``m`` on (row i ends at ``nl_start[i+1]``) while they fit; ``row``
+    holds a row's candidates (room for 27 cells of the densest). Returns ``(i, m)``: the
+    first row not written (``i1`` when all were) and the end of those written."""
+    for i in range(i0, i1):
         nrow = 0
         pix, piy, piz = pos[i, 0], pos[i, 1], pos[i, 2]
         ri = radius[i]
@@ -122,6 +132,8 @@ def build(pos, radius, skin, capacity=0):
                     # written without branches: j > i is a coin toss for the predictor
                     row[nrow] = j
                     nrow += (j > i) & (dx * dx + dy * dy + dz * dz < reach * reach)
+        if m + nrow > nl_j.shape[0]:
+            return i, m
         # insertion sort: rows are short
         for p in range(1, nrow):
             v = row[p]
@@ -130,18 +142,83 @@ def build(pos, radius, skin, capacity=0):
                 row[q + 1] = row[q]
                 q -= 1
             row[q + 1] = v
-        if m + nrow > cap:
-            cap = max(2 * cap, m + nrow)
-            grown = np.empty(cap, dtype=np.int64)
-            grown[:m] = nl_j[:m]
-            nl_j = grown
         for p in range(nrow):
             nl_j[m + p] = row[p]
         m += nrow
         nl_start[i + 1] = m
-    if cap - m > m // 8 + 64:     # much room left: a tight copy (else the view keeps it)
-        return nl_start, nl_j[:m].copy()
-    return nl_start, nl_j[:m]
+    return i1, m
+
+
+@njit(cache=True)
+def _fitted(nl_j, m):
+    """The first ``m`` entries of a list buffer: a tight copy when much room is left (else
+    the view, which keeps the buffer)."""
+    if nl_j.shape[0] - m > m // 8 + 64:
+        return nl_j[:m].copy()
+    return nl_j[:m]
+
+
+@njit(cache=True)
+def build(pos, radius, skin, capacity=0):
+    """Build the Verlet list. Returns ``(nl_start (N+1,) int64, nl_j (P,) int64)``.
+
+    ``capacity`` is the number of pairs to make room for at first (the list grows past it
+    when needed; 0: 8 per particle): a rebuild passes a little more than its previous size."""
+    n = pos.shape[0]
+    nl_start = np.zeros(n + 1, dtype=np.int64)
+    if n < 2:
+        return nl_start, np.zeros(0, dtype=np.int64)
+    dims, cid, first, order, spos, srad, densest = _cells(pos, radius, skin)
+    row = np.empty(27 * densest, dtype=np.int64)    # room for every candidate of a particle
+    nl_j = np.empty(capacity if capacity > 0 else 8 * n + 16, dtype=np.int64)
+    i, m = _search_rows(0, n, pos, radius, skin, dims, cid, first, order, spos, srad, row,
+                        nl_start, nl_j, 0)
+    while i < n:          # out of room: twice as much, and on from the row that did not fit
+        grown = np.empty(max(2 * nl_j.shape[0], m + row.shape[0]), dtype=np.int64)
+        grown[:m] = nl_j[:m]
+        nl_j = grown
+        i, m = _search_rows(i, n, pos, radius, skin, dims, cid, first, order, spos, srad,
+                            row, nl_start, nl_j, m)
+    return nl_start, _fitted(nl_j, m)
+
+
+@njit(cache=True, parallel=True)
+def build_blocks(pos, radius, skin, old_start, n_blocks):
+    """:func:`build` with the rows searched in ``n_blocks`` blocks in parallel (the same
+    list: it does not depend on the blocks), for a rebuild: the blocks are balanced by the
+    pairs of the previous list's rows ``old_start`` (N+1,), and each gets room for them and
+    an eighth more. Should a block outgrow that, the list is built serially instead."""
+    n = pos.shape[0]
+    if n < 2 or n_blocks < 2:
+        return build(pos, radius, skin, old_start[n] + old_start[n] // 8 + 64)
+    dims, cid, first, order, spos, srad, densest = _cells(pos, radius, skin)
+    blocks = row_blocks(old_start, 0, n_blocks)
+    room = np.empty(n_blocks + 1, dtype=np.int64)     # block b writes at room[b]:room[b+1]
+    room[0] = 0
+    for b in range(n_blocks):
+        old = old_start[blocks[b + 1]] - old_start[blocks[b]]
+        room[b + 1] = room[b] + old + old // 8 + 64
+    nl_start = np.zeros(n + 1, dtype=np.int64)
+    nl_j = np.empty(room[n_blocks], dtype=np.int64)
+    stop = np.empty(n_blocks, dtype=np.int64)
+    count = np.empty(n_blocks, dtype=np.int64)
+    rows = np.empty((n_blocks, 27 * densest), dtype=np.int64)
+    for b in prange(n_blocks):
+        # row ends counted from the block's own room; shifted below
+        stop[b], count[b] = _search_rows(blocks[b], blocks[b + 1], pos, radius, skin, dims,
+                                         cid, first, order, spos, srad, rows[b], nl_start,
+                                         nl_j[room[b]:room[b + 1]], 0)
+    for b in range(n_blocks):
+        if stop[b] < blocks[b + 1]:
+            return build(pos, radius, skin, room[n_blocks] + room[n_blocks] // 4)
+    m = 0
+    for b in range(n_blocks):     # the blocks' rows moved together (never forward: in place)
+        for k in range(count[b]):
+            nl_j[m + k] = nl_j[room[b] + k]
+        for i in range(blocks[b], blocks[b + 1]):
+            nl_start[i + 1] += m
+        m += count[b]
+    return nl_start, _fitted(nl_j, m)
 
 
 @njit(cache=True)
@@ -176,15 +253,9 @@ def walls_moved(w_offset0, w_speed, t, w_ref, skin):
 
 
 @njit(cache=True)
-def carry_history(old_start, old_j, old_xi, new_start, new_j):
-    """Tangential displacements (P_new, 3) for a new list, taken from the old one.
-
-    A pair in both lists keeps its history; a new pair starts at zero. Pairs that left the
-    list were out of contact (the skin guarantees it), so nothing real is dropped.
-    """
-    n = new_start.shape[0] - 1
-    new_xi = np.zeros((new_j.shape[0], 3))
-    for i in range(n):
+def _carry_rows(i0, i1, old_start, old_j, old_xi, new_start, new_j, new_xi):
+    """Rows ``i0:i1`` of :func:`carry_history` into ``new_xi`` (zero where a pair is new)."""
+    for i in range(i0, i1):
         a = old_start[i]
         a_end = old_start[i + 1]
         for k in range(new_start[i], new_start[i + 1]):
@@ -195,6 +266,32 @@ def carry_history(old_start, old_j, old_xi, new_start, new_j):
                 new_xi[k, 0] = old_xi[a, 0]
                 new_xi[k, 1] = old_xi[a, 1]
                 new_xi[k, 2] = old_xi[a, 2]
+
+
+@njit(cache=True)
+def carry_history(old_start, old_j, old_xi, new_start, new_j):
+    """Tangential displacements (P_new, 3) for a new list, taken from the old one.
+
+    A pair in both lists keeps its history; a new pair starts at zero. Pairs that left the
+    list were out of contact (the skin guarantees it), so nothing real is dropped.
+    """
+    new_xi = np.zeros((new_j.shape[0], 3))
+    _carry_rows(0, new_start.shape[0] - 1, old_start, old_j, old_xi, new_start, new_j, new_xi)
+    return new_xi
+
+
+@njit(cache=True, parallel=True)
+def carry_history_blocks(old_start, old_j, old_xi, new_start, new_j, n_blocks):
+    """:func:`carry_history` in ``n_blocks`` blocks of rows in parallel (the same result)."""
+    new_xi = np.empty((new_j.shape[0], 3))
+    blocks = row_blocks(new_start, 0, n_blocks)
+    for b in prange(n_blocks):
+        for k in range(new_start[blocks[b]], new_start[blocks[b + 1]]):
+            new_xi[k, 0] = 0.0
+            new_xi[k, 1] = 0.0
+            new_xi[k, 2] = 0.0
+        _carry_rows(blocks[b], blocks[b + 1], old_start, old_j, old_xi, new_start, new_j,
+                    new_xi)
     return new_xi
 
 

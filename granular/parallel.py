@@ -10,7 +10,8 @@ The thread count is, in this order of precedence:
 
 One thread runs the serial kernels: the default (tests, CI, a plain ``granular run``) is the
 serial path, bit for bit the same as before the parallel kernels existed. More threads run
-the ``prange`` kernels of :mod:`granular.contact` and :mod:`granular.integrate`. Those are
+the ``prange`` kernels of :mod:`granular.contact`, :mod:`granular.integrate` and (the list
+rebuild, whose result does not depend on the blocks) :mod:`granular.neighbours`. Those are
 deterministic: the work is cut into one block of neighbour-list rows (particles) per
 thread, balanced by their pairs and fixed by the thread count and the list (not by the
 scheduler). A block writes the forces of its own particles only: a pair whose partner j lies

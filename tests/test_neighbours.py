@@ -165,6 +165,39 @@ def test_paper_grid_configuration():
     assert len(nbr) == 0                                    # nothing touches on the grid
 
 
+def _configurations():
+    """Packings of every kind the list meets, as (name, pos, radius, skin)."""
+    rng = np.random.default_rng(31)
+    out = [("random box", rng.uniform(0.0, 1.0, (250, 3)), rng.uniform(0.01, 0.05, 250), 0.02),
+           ("dense cluster", rng.normal(0.0, 1e-3, (120, 3)), np.full(120, 0.05), 0.001)]
+    far = rng.uniform(0.0, 0.5, (300, 3))
+    far[:3] = [[1e4, 0, 0], [0, -3e3, 0], [0, 0, 2e4]]
+    out.append(("far outliers", far, rng.uniform(0.01, 0.03, 300), 0.005))
+    p = generate.particles(Scene.from_mapping({"particles": {"count": 500}}))
+    out.append(("paper grid", p["position"], p["radius"], 0.035))
+    out.append(("two particles", np.array([[0.0, 0, 0], [0.05, 0, 0]]), np.full(2, 0.03), 0.0))
+    return out
+
+
+@pytest.mark.parametrize("n_blocks", [2, 3, 7])
+def test_rows_searched_in_parallel_blocks_give_the_serial_list(n_blocks):
+    """build_blocks (a rebuild on several threads) returns the very list of build: with room
+    from the list itself (every block fits), from another packing's list (the blocks grow or
+    shrink), and from an empty one (every block outgrows its room: the serial fallback)."""
+    for name, pos, radius, skin in _configurations():
+        pos = np.ascontiguousarray(pos, dtype=float)
+        start, nbr = neighbours.build(pos, radius, skin)
+        n = len(radius)
+        moved = pos + np.random.default_rng(n).normal(0.0, 0.3 * skin + 1e-3, pos.shape)
+        olds = {"own": start, "moved": neighbours.build(moved, radius, 2.0 * skin)[0],
+                "empty": np.zeros(n + 1, dtype=np.int64)}
+        for label, old_start in olds.items():
+            got_start, got_nbr = neighbours.build_blocks(pos, radius, skin, old_start, n_blocks)
+            check_layout(got_start, got_nbr, n)
+            np.testing.assert_array_equal(got_start, start, err_msg=f"{name}, {label}")
+            np.testing.assert_array_equal(got_nbr, nbr, err_msg=f"{name}, {label}")
+
+
 # ---------------------------------------------------------------------- carry_history
 
 
@@ -220,6 +253,23 @@ def test_carry_history_identity():
     s, j = neighbours.build(pos, np.full(80, 0.03), 0.01)
     xi = rng.normal(size=(len(j), 3))
     np.testing.assert_array_equal(neighbours.carry_history(s, j, xi, s, j), xi)
+
+
+@pytest.mark.parametrize("n_blocks", [1, 2, 5])
+def test_history_carried_in_parallel_blocks_is_the_serial_one(n_blocks):
+    """carry_history_blocks gives carry_history's result, bit for bit, kept pairs and new."""
+    rng = np.random.default_rng(12)
+    n = 400
+    radius = rng.uniform(0.02, 0.04, n)
+    pos0 = rng.uniform(0, 0.8, (n, 3))
+    pos1 = pos0 + rng.normal(0, 0.01, (n, 3))
+    s0, j0 = neighbours.build(pos0, radius, 0.02)
+    s1, j1 = neighbours.build(pos1, radius, 0.03)
+    xi0 = rng.normal(size=(len(j0), 3))
+    want = neighbours.carry_history(s0, j0, xi0, s1, j1)
+    assert 0 < np.count_nonzero(want.any(axis=1)) < len(j1)     # both kinds of pair
+    got = neighbours.carry_history_blocks(s0, j0, xi0, s1, j1, n_blocks)
+    np.testing.assert_array_equal(got, want)
 
 
 # ----------------------------------------------------------------------- needs_rebuild
