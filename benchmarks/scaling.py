@@ -8,7 +8,8 @@ For every friction, particle count and thread count, runs Gear-5 at dt = 1e-4 s 
 settled state and prints one JSON line per case (the thread counts of a friction and
 particle count are measured together, in one process):
 ``{"case", "N", "copies", "threads", "numba_threads", "steps", "dt", "seconds",
-"particle_steps_per_s", "each_particle_steps_per_s", "speedup", "peak_bytes_per_particle",
+"particle_steps_per_s", "each_particle_steps_per_s", "speedup", "round_speedups",
+"peak_bytes_per_particle",
 "engine_bytes_per_particle", "input_bytes_per_particle", "rebuilds"}``.
 
 The settled state. Settling N = 512 000 particles from a generation column would take hours,
@@ -41,7 +42,12 @@ a thread count's fastest segment (the machine is shared: the others,
 of its segments. ``speedup`` is the fastest segment of one thread over that of this count,
 both from the same process and the same rounds: interleaving keeps a slow spell of the
 machine from falling on one thread count only (separate processes gave speed-ups 10 %
-apart from one run to the next). The engine runs on through the segments (a settled
+apart from one run to the next). ``round_speedups`` are the same ratio round by round (each
+round's one-thread segment over this count's, adjacent in time): how far the speed-up moves
+with the machine. On this project's two vCPUs of 2026-12-17 loops bound by latency
+ran 1.87-2.04x on two threads every time, loops bound by throughput (integer or L1 load
+streams) 1.23-2.00x from one repetition to the next (``benchmarks/cores.py``, three runs).
+The engine runs on through the segments (a settled
 packing: the state hardly changes). Threads: ``granular.stages.set_threads`` with the
 segment's count (1 runs the serial kernels; the OpenMP pool is started first, so every
 count runs on the same layer).
@@ -248,6 +254,8 @@ def run_case(mu, copies, thread_counts, steps, source_file):
                     "particle_steps_per_s": round(n * steps / seconds),
                     "each_particle_steps_per_s": [round(n * steps / x) for x in times[t]],
                     "speedup": (round(min(times[1]) / seconds, 3) if 1 in times else None),
+                    "round_speedups": ([round(a / b, 3) for a, b in zip(times[1], times[t])]
+                                       if 1 in times else None),
                     "peak_bytes_per_particle": round((peak - base) / n),
                     "engine_bytes_per_particle": round(_engine_bytes(eng) / n),
                     "input_bytes_per_particle": round(input_bytes / n),
