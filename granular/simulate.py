@@ -225,7 +225,7 @@ class Engine:
         self.skin = neighbours.adaptive_skin(self.vel, self.dt, self.skin_min, self.skin_max)
         self.nl_start, self.nl_j, self.xi_pair = rebuild_list(
             self.pos, self.radius, self.skin, self.frictional, self.nl_start, self.nl_j,
-            self.xi_pair, self.nl_ref, parallel.threads())
+            self.xi_pair, self.nl_ref, self.threads)
         self.n_rebuilds += 1
         self._mask_walls()
 
