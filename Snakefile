@@ -1,4 +1,4 @@
-# granular: the paper's DEM stress analysis as a workflow (DESIGN.md, "Data flow").
+# granular: the paper's DEM stress analysis as a workflow (docs/architecture.md, "Data flow").
 # `snakemake -c all` runs every scene of config/config.yaml; `--configfile config/smoke.yaml`
 # runs the tiny CI scene.
 from snakemake.utils import min_version
@@ -31,4 +31,3 @@ localrules:
 rule all:
     input:
         all_targets(),
-        study_targets(),

@@ -4,7 +4,7 @@
 
 Runs three tiny numba loops, one per thread, first on one thread (the blocks one after the
 other) and then on ``--threads`` (at once; on the threading layer of the DEM kernels,
-:mod:`granular.parallel`), ``--repeats`` times in turn, and prints one JSON
+:mod:`granular.engine.parallel`), ``--repeats`` times in turn, and prints one JSON
 line per loop: ``{"loop", "threads", "seconds_1", "seconds_n", "speedups"}`` (one speed-up per
 repetition, one thread's time over n threads'). The loops:
 
@@ -20,13 +20,13 @@ DEM kernels on that machine can be judged against (``benchmarks/scaling.py``).
 """
 
 import argparse
-import json
 import time
 
 import numpy as np
 from numba import get_num_threads, njit, prange, set_num_threads
 
-from granular import parallel
+from granular.engine import parallel
+from record import Record
 
 
 @njit(parallel=True)
@@ -96,12 +96,12 @@ def main():
                 t0 = time.perf_counter()
                 run()
                 times[(name, t)].append(time.perf_counter() - t0)
-    for name in loops:
-        one, many = times[(name, 1)], times[(name, n)]
-        print(json.dumps({"loop": name, "threads": n,
-                          "seconds_1": [round(x, 4) for x in one],
-                          "seconds_n": [round(x, 4) for x in many],
-                          "speedups": [round(x / y, 3) for x, y in zip(one, many)]}))
+    with Record("cores") as rec:
+        for name in loops:
+            one, many = times[(name, 1)], times[(name, n)]
+            rec.line({"loop": name, "threads": n, "seconds_1": [round(x, 4) for x in one],
+                      "seconds_n": [round(x, 4) for x in many],
+                      "speedups": [round(x / y, 3) for x, y in zip(one, many)]})
 
 
 if __name__ == "__main__":

@@ -24,14 +24,15 @@ carried over (LIGGGHTS starts its contacts' histories at zero), and the skin is 
 Ratios. With ``--rounds R`` (default 3) each round runs, per friction, LIGGGHTS and then
 granular's Gear-5 and Verlet (``benchmarks/throughput.py``) on the same state, one after the
 other, so that a ratio compares runs made under the same load; the lines of every round are
-printed (``"round"``), then per case the best round's throughput and the ratios of the best
-rounds (``{"summary", "case", "best_particle_steps_per_s", "over_liggghts"}``).
+printed (``"round"``), then per case the best round's throughput, the ratio of the best
+rounds, each round's ratio and their median (``{"summary", "case",
+"best_particle_steps_per_s", "over_liggghts", "round_ratios", "median_round_ratio"}``); all
+saved under benchmarks/results/ (``record.py``).
 
 Debian's ``liggghts`` package (3.8.0) provides the executable: ``apt-get install liggghts``.
 """
 
 import argparse
-import json
 import os
 import re
 import shutil
@@ -48,6 +49,7 @@ WARMUP = 100
 sys.path.insert(0, HERE)
 from throughput import run_case as granular_case  # noqa: E402
 from paper_state import settled_state  # noqa: E402
+from record import Record  # noqa: E402
 
 
 def write_data(state, path, lx, ly):
@@ -73,7 +75,7 @@ def write_data(state, path, lx, ly):
 def stiffnesses(scene, state):
     """``(kn, kn_wall, kt, kt_wall)`` (N/m): granular's Hooke stiffness at the mean reduced
     radius, its tangential stiffness at the mean ``sqrt(R_ij h)`` of the state's contacts."""
-    from granular.timestep import law_coefficients
+    from granular.model.timestep import law_coefficients
     kn_coef, kt_coef = law_coefficients(scene.material)
     r, pos = state["radius"], state["position"]
     first, second = state["contact_first"], state["contact_second"]
@@ -85,7 +87,7 @@ def stiffnesses(scene, state):
     wall_i = first[~pair]
     labels = list(state["wall_labels"])
     wpos = dict(zip(labels, state["wall_position"]))
-    from granular.scene import WALL_LABELS
+    from granular.model.scene import WALL_LABELS
     hw = []
     for a, s in zip(wall_i, second[~pair]):
         lb = WALL_LABELS[-1 - s]
@@ -102,7 +104,7 @@ def stiffnesses(scene, state):
 
 
 def run_case(mu, steps, folder, exe):
-    from granular.scene import Scene
+    from granular.model.scene import Scene
     scene = Scene.from_mapping({"contact": {"friction": mu}})
     state = settled_state(mu, folder)
     wpos = dict(zip(state["wall_labels"], state["wall_position"]))
@@ -146,21 +148,28 @@ def main():
     exe = shutil.which(args.liggghts)
     if exe is None:
         sys.exit(f"LIGGGHTS executable {args.liggghts!r} not found: apt-get install liggghts")
-    best = {}
-    for r in range(args.rounds):
-        for mu in (0.0, 0.3):
-            state = settled_state(mu, args.settled_dir)
-            lines = [run_case(mu, args.steps, args.settled_dir, exe)]
-            lines += [granular_case(state, mu, scheme, args.steps) for scheme in ("gear5", "verlet")]
-            for line in lines:
-                line["round"] = r
-                print(json.dumps(line), flush=True)
-                best[line["case"]] = max(best.get(line["case"], 0), line["particle_steps_per_s"])
-    for case, value in best.items():
-        mu = case.rsplit("-mu", 1)[1]
-        ref = best[f"liggghts-verlet-mu{mu}"]
-        print(json.dumps({"summary": True, "case": case, "best_particle_steps_per_s": value,
-                          "over_liggghts": round(value / ref, 3)}), flush=True)
+    best, rounds = {}, {}
+    with Record("liggghts") as rec:
+        for r in range(args.rounds):
+            for mu in (0.0, 0.3):
+                state = settled_state(mu, args.settled_dir)
+                lines = [run_case(mu, args.steps, args.settled_dir, exe)]
+                lines += [granular_case(state, mu, scheme, args.steps)
+                          for scheme in ("gear5", "verlet")]
+                for line in lines:
+                    line["round"] = r
+                    rec.line(line)
+                    rate = line["particle_steps_per_s"]
+                    best[line["case"]] = max(best.get(line["case"], 0), rate)
+                    rounds.setdefault(line["case"], []).append(rate)
+        for case, value in best.items():
+            mu = case.rsplit("-mu", 1)[1]
+            ref = f"liggghts-verlet-mu{mu}"
+            per_round = [round(a / b, 3) for a, b in zip(rounds[case], rounds[ref])]
+            rec.line({"summary": True, "case": case, "best_particle_steps_per_s": value,
+                      "over_liggghts": round(value / best[ref], 3),
+                      "round_ratios": per_round,
+                      "median_round_ratio": float(np.median(per_round))})
 
 
 if __name__ == "__main__":

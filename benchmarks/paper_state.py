@@ -10,9 +10,10 @@ import os
 
 def settled_state(mu, folder):
     """The settled paper scene with friction ``mu`` as a state dict, contacts included."""
-    from granular import datasets, simulate
-    from granular.scene import Scene
+    from granular.engine import runs
+    from granular.io import datasets
+    from granular.model.scene import Scene
     path = os.path.join(folder, f"paper_mu{mu:g}", "settled.nc")
     if os.path.exists(path):
         return datasets.state_from_dataset(datasets.open_dataset(path, "settle"))
-    return simulate.settle(Scene.from_mapping({"contact": {"friction": mu}})).state
+    return runs.settle(Scene.from_mapping({"contact": {"friction": mu}})).state

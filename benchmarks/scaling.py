@@ -10,7 +10,8 @@ particle count are measured together, in one process):
 ``{"case", "N", "copies", "threads", "numba_threads", "steps", "dt", "seconds",
 "particle_steps_per_s", "each_particle_steps_per_s", "speedup", "round_speedups",
 "peak_bytes_per_particle",
-"engine_bytes_per_particle", "input_bytes_per_particle", "rebuilds"}``.
+"engine_bytes_per_particle", "input_bytes_per_particle", "rebuilds"}``, saved under
+benchmarks/results/ (``record.py``).
 
 The settled state. Settling N = 512 000 particles from a generation column would take hours,
 so the state is built cheaply from the paper's settled packing (N = 1980 in the 0.7 x 0.6 m
@@ -48,7 +49,7 @@ with the machine. On this project's two vCPUs of 2026-12-17 loops bound by laten
 ran 1.87-2.04x on two threads every time, loops bound by throughput (integer or L1 load
 streams) 1.23-2.00x from one repetition to the next (``benchmarks/cores.py``, three runs).
 The engine runs on through the segments (a settled
-packing: the state hardly changes). Threads: ``granular.stages.set_threads`` with the
+packing: the state hardly changes). Threads: ``granular.engine.parallel.set_threads`` with the
 segment's count (1 runs the serial kernels; the OpenMP pool is started first, so every
 count runs on the same layer).
 
@@ -83,10 +84,11 @@ COPIES = {2000: 1, 8000: 2, 32000: 4, 128000: 8, 512000: 16}
 
 sys.path.insert(0, HERE)
 from paper_state import settled_state  # noqa: E402
+from record import Record  # noqa: E402
 
 
 def _scene(mu):
-    from granular.scene import Scene
+    from granular.model.scene import Scene
     return Scene.from_mapping({"contact": {"friction": mu},
                                "integrator": {"scheme": "gear5", "dt": DT}})
 
@@ -95,7 +97,7 @@ def tile(state, nx, ny):
     """``nx x ny`` mirrored copies of a settled state side by side in x and y (see the module
     docstring): a state dict with positions, velocities, radii, masses, the walls of the
     enlarged box and the contacts' tangential displacements."""
-    from granular.scene import WALL_LABELS
+    from granular.model.scene import WALL_LABELS
     labels = list(state["wall_labels"])
     wpos = dict(zip(labels, np.asarray(state["wall_position"], dtype=float)))
     lo = np.array([wpos["x_min"], wpos["y_min"], 0.0])
@@ -190,8 +192,9 @@ def _engine_bytes(eng):
 
 def _warm_kernels(mu):
     """Load (or compile, on a cold cache) the kernels on a tiny explicit scene."""
-    from granular import generate, simulate
-    from granular.scene import Scene
+    from granular.engine.engine import Engine
+    from granular.model import generate
+    from granular.model.scene import Scene
     pos = [[0.1 * i, 0.0, 0.05 + 0.001 * i] for i in range(4)]
     scene = Scene.from_mapping({"particles": {"explicit": {"position": pos, "radius": 0.052,
                                                           "overlap_tolerance": 0.1}},
@@ -199,10 +202,10 @@ def _warm_kernels(mu):
                                         "walls": ["z_min"]},
                                 "contact": {"friction": mu},
                                 "integrator": {"scheme": "gear5", "dt": DT}})
-    eng = simulate.Engine(scene, generate.particles(scene))
+    eng = Engine(scene, generate.particles(scene))
     eng.run(5 * DT, 1.0)
     # and an engine from a state with contacts, as the tiled state is (history restored)
-    simulate.Engine(scene, eng.full_state()).run(5 * DT, 1.0)
+    Engine(scene, eng.full_state()).run(5 * DT, 1.0)
 
 
 def run_case(mu, copies, thread_counts, steps, source_file):
@@ -212,10 +215,11 @@ def run_case(mu, copies, thread_counts, steps, source_file):
 
     import numba
 
-    from granular import simulate, stages
-    stages.set_threads(max(thread_counts))   # the pool and its layer first (see the docstring)
+    from granular.engine.engine import Engine, WallSet
+    from granular.engine.parallel import set_threads
+    set_threads(max(thread_counts))   # the pool and its layer first (see the docstring)
     for t in thread_counts:    # and every kernel run once, before the memory baseline: the
-        stages.set_threads(t)  # thread pool's stacks are a fixed cost, not the engine's
+        set_threads(t)         # thread pool's stacks are a fixed cost, not the engine's
         _warm_kernels(mu)
     with np.load(source_file, allow_pickle=False) as f:
         source = {k: f[k] for k in f.files}
@@ -228,17 +232,17 @@ def run_case(mu, copies, thread_counts, steps, source_file):
     if not _reset_peak():
         base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     scene = _scene(mu)
-    eng = simulate.Engine(scene, state, simulate.walls_of_state(state))
+    eng = Engine(scene, state, WallSet.of_state(state))
     if steps is None:
         steps = max(40, int(round(args_particle_steps / n)))
     times = {t: [] for t in thread_counts}
     rebuilds = {t: 0 for t in thread_counts}
     for t in thread_counts:          # warm-up, and the parallel kernels loaded
-        stages.set_threads(t)
+        set_threads(t)
         eng.run(WARMUP_STEPS * DT, 1.0)
     for r in range(args_repeats):
         for t in (thread_counts if r % 2 == 0 else thread_counts[::-1]):
-            stages.set_threads(t)
+            set_threads(t)
             reb0 = eng.n_rebuilds
             t0 = time.perf_counter()
             eng.run(steps * DT, 10.0)
@@ -291,7 +295,7 @@ def main():
                              args.steps, source):
             print(json.dumps(line), flush=True)
         return
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, Record("scaling") as rec:
         for mu in args.friction:
             state = settled_state(mu, args.settled_dir)
             source = os.path.join(tmp, f"source_mu{mu:g}.npz")
@@ -310,14 +314,13 @@ def main():
                     cmd += ["--steps", str(args.steps)]
                 res = subprocess.run(cmd, capture_output=True, text=True)
                 if res.returncode != 0:
-                    print(json.dumps({"case": f"gear5-mu{mu:g}", "copies": COPIES[count] ** 2,
-                                      "threads": args.threads,
-                                      "error": res.stderr.strip().splitlines()[-1:]}),
-                          flush=True)
+                    rec.line({"case": f"gear5-mu{mu:g}", "copies": COPIES[count] ** 2,
+                              "threads": args.threads,
+                              "error": res.stderr.strip().splitlines()[-1:]})
                     continue
                 for line in res.stdout.strip().splitlines():
                     if line.startswith("{"):
-                        print(line, flush=True)
+                        rec.line(json.loads(line))
 
 
 if __name__ == "__main__":

@@ -2,7 +2,7 @@
 # friction x particle-count sweep. Validated against workflow/schemas/config.schema.yaml.
 results: results
 
-# The scene every entry below starts from: keys of granular/schemas/scene.schema.yaml (units SI);
+# The scene every entry below starts from: keys of granular/model/scene.schema.yaml (units SI);
 # omitted keys take the paper's values.
 base:
   particles:

@@ -1,21 +1,20 @@
 """granular: DEM stress analysis of granular material (Balevičius & Markauskas, 2007).
 
-Modules, one job each:
+The package by layer; imports run downwards only (docs/architecture.md):
 
-- :mod:`granular.scene`      validated scene parameters (YAML / mapping)
-- :mod:`granular.generate`   initial particles on the paper's 0.1 m grid
-- :mod:`granular.neighbours` Verlet lists built from cell lists, history carried over
-- :mod:`granular.contact`    the paper's contact law (Eq. 5) and torques (Eq. 4)
-- :mod:`granular.prefetch`   a software prefetch the contact kernels use at large N
-- :mod:`granular.integrate`  Gear-5 predictor-corrector and velocity Verlet
-- :mod:`granular.timestep`   contact periods, ``auto`` dt and the stability bound
-- :mod:`granular.simulate`   the state, the stepping loop, the settle and compact stages
-- :mod:`granular.datasets`   netCDF datasets with provenance, written atomically
-- :mod:`granular.cli`        ``granular run`` and friends
+- :mod:`granular.model`     scenes (validated parameters, schema), generation, sweeps, time step
+- :mod:`granular.analysis`  stress (Eq. 1, Eq. 2), exact volumes, representative spheres, field
+- :mod:`granular.engine`    the DEM engine and its numba kernels (the only user of numba)
+- :mod:`granular.io`        datasets (contract, provenance, atomic writes), catalog, ParaView
+- :mod:`granular.plots`     the paper's figures, sweep and study figures
+- :mod:`granular.pipeline`  the file-to-file stages the workflow runs, checkpoints, the plan
+- :mod:`granular.studies`   error against run time, the stability suite
+- :mod:`granular.cli`       ``granular run`` and friends
 """
 
-__version__ = "0.1.0"
+from importlib.metadata import PackageNotFoundError, version
 
-from ._kernel_cache import use_source_keyed_cache  # noqa: E402
-
-use_source_keyed_cache()
+try:
+    __version__ = version("granular")
+except PackageNotFoundError:      # run from a source tree that is not installed
+    __version__ = "0+unknown"

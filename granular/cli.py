@@ -4,7 +4,7 @@ Data access: ``granular catalog [--results DIR] [--write]`` lists the datasets u
 results folder (and writes ``DIR/catalog.csv``); ``granular lineage FILE [--results DIR]``
 prints the chain of datasets a file was made from, with their parameters; ``granular vtp
 STATE.nc OUT.vtp [--walls WALLS.vtp]`` converts a state for ParaView
-(:mod:`granular.paraview`).
+(:mod:`granular.io.paraview`).
 
 Progress of a long run (simulated time, steps per second, kinetic energy) goes to the terminal
 and, with ``--log FILE``, to a log file as well. Errors in the scene or in an input file are
@@ -17,12 +17,11 @@ import logging
 import os
 import sys
 
-from . import __version__, stages
-from .datasets import DatasetError
-from .scene import Scene, SceneError
-from .simulate import SimulationError
-from .resources import ResourceError
-from .timestep import TimeStepError
+from . import __version__
+from .io.datasets import DatasetError
+from .model.memory import ResourceError
+from .model.scene import Scene, SceneError
+from .model.timestep import TimeStepError
 
 log = logging.getLogger("granular")
 
@@ -41,6 +40,18 @@ def _setup_logging(logfile, quiet):
 
 
 def _run(args):
+    """``granular run``: exit status 1 when the guard or settling's time limit stops it."""
+    from .engine.engine import SimulationError     # the engine (numba) for this command only
+    from .pipeline import simulation as stages
+    try:
+        _stage(stages, args)
+    except SimulationError as err:
+        log.error("%s", err)
+        return 1
+    return 0
+
+
+def _stage(stages, args):
     if args.threads is not None:
         stages.set_threads(args.threads)
     scene = Scene.from_yaml(args.scene)
@@ -62,7 +73,7 @@ def _run(args):
 
 
 def _catalog(args):
-    from . import catalog
+    from .io import catalog
     errors = []
     if args.write:
         rows = catalog.write(args.results, errors=errors)
@@ -80,13 +91,13 @@ def _catalog(args):
 
 
 def _lineage(args):
-    from . import catalog
+    from .io import catalog
     chain = catalog.lineage(args.file, args.results)
     print(catalog.format_lineage(chain))
 
 
 def _vtp(args):
-    from . import paraview
+    from .io import paraview
     n = paraview.state_file_to_vtp(args.state, args.out, args.walls)
     log.info("wrote %s (%d particles)%s", args.out, n,
              f" and {args.walls}" if args.walls else "")
@@ -109,7 +120,7 @@ def main(argv=None):
                    help="seconds of wall time between progress lines")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress lines")
     r.add_argument("--threads", type=int, help="kernel threads (default: GRANULAR_THREADS, "
-                   "else an explicit NUMBA_NUM_THREADS, else 1; see granular.parallel)")
+                   "else an explicit NUMBA_NUM_THREADS, else 1; see granular.engine.parallel)")
     c = sub.add_parser("catalog", help="list the datasets under a results folder")
     c.add_argument("--results", default="results", help="results folder (default: results)")
     c.add_argument("--write", action="store_true", help="also write RESULTS/catalog.csv")
@@ -124,18 +135,16 @@ def main(argv=None):
     args = p.parse_args(argv)
     handlers = _setup_logging(getattr(args, "log", None), getattr(args, "quiet", False))
     try:
-        {"run": _run, "catalog": _catalog, "lineage": _lineage, "vtp": _vtp}[args.command](args)
+        status = {"run": _run, "catalog": _catalog, "lineage": _lineage,
+                  "vtp": _vtp}[args.command](args)
     except (SceneError, TimeStepError, DatasetError, ResourceError) as err:
         log.error("%s", err)
         return 2
-    except SimulationError as err:
-        log.error("%s", err)
-        return 1
     finally:
         for h in handlers:
             log.removeHandler(h)
             h.close()
-    return 0
+    return status or 0
 
 
 if __name__ == "__main__":

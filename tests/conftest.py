@@ -1,10 +1,18 @@
-"""Shared fixtures: hand-made scenes of explicit spheres and a sampler for engine runs."""
+"""Shared fixtures: hand-made scenes of explicit spheres and a sampler for engine runs. The
+tests mirror the package (tests/engine/ for granular/engine/, ...); the small scenes they
+share are ``scenes.py`` here."""
+
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from granular import generate, simulate
-from granular.scene import Scene
+from granular.engine.engine import Engine
+from granular.model import generate
+from granular.model.scene import Scene
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))     # `import scenes` from every folder
 
 
 @pytest.fixture
@@ -38,7 +46,7 @@ def sample_run():
 
     def run(scene, duration, every=None, dt=None, probe=None):
         probe = probe or (lambda e: None)
-        eng = simulate.Engine(scene, generate.particles(scene), dt=dt)
+        eng = Engine(scene, generate.particles(scene), dt=dt)
         out = [probe(eng)]
         eng.run(duration, eng.dt if every is None else every, lambda e: out.append(probe(e)))
         return eng, out

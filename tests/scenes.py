@@ -4,8 +4,8 @@ import copy
 
 import numpy as np
 
-from granular import generate
-from granular.scene import Scene
+from granular.model import generate
+from granular.model.scene import Scene
 
 _TINY = {
     "particles": {"count": 12, "radius_min": 0.030, "radius_max": 0.035, "total_mass": None},

@@ -6,16 +6,16 @@ rule spheres:
         lambda wildcards: f"{RESULTS}/{wildcards.scene}/{ANALYSIS['spheres']['state']}.nc",
     output:
         f"{RESULTS}/{{scene}}/spheres.nc",
-    params:
-        spacing=ANALYSIS["spheres"]["spacing"],
-        radius=ANALYSIS["spheres"]["radius"],
-    resources:
-        mem_mb=job_resource("spheres", "mem_mb"),
-        runtime=job_resource("spheres", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/spheres.log",
     benchmark:
         f"{RESULTS}/{{scene}}/benchmarks/spheres.tsv"
+    resources:
+        mem_mb=job_resource("spheres", "mem_mb"),
+        runtime=job_resource("spheres", "runtime"),
+    params:
+        spacing=ANALYSIS["spheres"]["spacing"],
+        radius=ANALYSIS["spheres"]["radius"],
     script:
         "../scripts/spheres.py"
 
@@ -25,14 +25,14 @@ rule field:
         f"{RESULTS}/{{scene}}/spheres.nc",
     output:
         f"{RESULTS}/{{scene}}/field.nc",
-    params:
-        spacing=ANALYSIS["field"]["spacing"],
-    resources:
-        mem_mb=job_resource("field", "mem_mb"),
-        runtime=job_resource("field", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/field.log",
     benchmark:
         f"{RESULTS}/{{scene}}/benchmarks/field.tsv"
+    resources:
+        mem_mb=job_resource("field", "mem_mb"),
+        runtime=job_resource("field", "runtime"),
+    params:
+        spacing=ANALYSIS["field"]["spacing"],
     script:
         "../scripts/field.py"

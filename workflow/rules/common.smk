@@ -1,14 +1,20 @@
-# Config validation, the scenes of the run and every target/lookup function: the rule files
-# carry no other Python logic.
+# Config validation, the scenes of the run and every target and lookup function: the rule
+# files carry no other Python logic.
+from pathlib import Path
+
+import yaml
 from snakemake.utils import validate
 
-from granular.config import plan
-from granular.stages import parameters
+from granular.pipeline.params import parameters
+from granular.pipeline.plan import plan
+from granular.pipeline.resources import job_resources
 
 validate(config, "../schemas/config.schema.yaml")
 
 RESULTS = config["results"]
 ANALYSIS = config["analysis"]
+STUDIES = config["studies"]
+STUDY_DIR = f"{RESULTS}/studies"
 
 # every scene is validated before anything runs, so a bad value stops the workflow at once
 PLAN = plan(config)
@@ -16,10 +22,19 @@ SCENES = PLAN.scenes  # scene key (its folder below RESULTS) -> Scene
 OUTPUTS = PLAN.outputs
 SWEEP_CASES = PLAN.sweep_cases
 
+with open(
+    Path(workflow.current_basedir, "../data/figures.yaml"), encoding="utf-8"
+) as _fh:
+    FIGURES = yaml.safe_load(
+        _fh
+    )  # figure name -> input dataset, drawing function, caption
+SWEEP_FIGURES = ["stress_vs_N", "walls_vs_mu", "solid_fraction_vs_mu"]
+
 
 wildcard_constraints:
     scene="|".join(sorted(re.escape(k) for k in SCENES)) or "NONE",
     sweep="|".join(sorted(re.escape(k) for k in SWEEP_CASES)) or "NONE",
+    figure="|".join(sorted(re.escape(k) for k in FIGURES)),
 
 
 def scene_name(wildcards):
@@ -31,9 +46,13 @@ def stage_params(stage):
     return lambda wildcards: parameters(SCENES[wildcards.scene], stage)
 
 
-FIGURES = ["fig2_settling", "fig3-6_assembly", "fig4-7_reactions", "fig5-8_stresses",
-           "fig9_sigma33", "fig10_sigma1"]
-SWEEP_FIGURES = ["stress_vs_N", "walls_vs_mu", "solid_fraction_vs_mu"]
+def figure_input(wildcards):
+    return f"{RESULTS}/{wildcards.scene}/{FIGURES[wildcards.figure]['input']}.nc"
+
+
+def figure_entry(key):
+    """A column of the figure table (workflow/data/figures.yaml) for the figure wildcard."""
+    return lambda wildcards: FIGURES[wildcards.figure][key]
 
 
 def scene_targets(name):
@@ -50,13 +69,18 @@ def scene_targets(name):
 
 
 def sweep_cases_compaction(wildcards):
-    return [f"{RESULTS}/{key}/compaction.nc" for key, *_ in SWEEP_CASES[wildcards.sweep]]
+    return [
+        f"{RESULTS}/{key}/compaction.nc" for key, *_ in SWEEP_CASES[wildcards.sweep]
+    ]
 
 
 def sweep_case_coords(wildcards):
     cases = SWEEP_CASES[wildcards.sweep]
-    return {"friction": [c[1] for c in cases], "count": [c[2] for c in cases],
-            "seed": [c[3] for c in cases]}
+    return {
+        "friction": [c[1] for c in cases],
+        "count": [c[2] for c in cases],
+        "seed": [c[3] for c in cases],
+    }
 
 
 def table_scenes():
@@ -64,24 +88,31 @@ def table_scenes():
     return [n for n in config["run"] if config["scenes"][n]["reference"]]
 
 
+def table_compactions(wildcards):
+    return [f"{RESULTS}/{n}/compaction.nc" for n in table_scenes()]
+
+
 def dataset_targets():
     """Every netCDF file of this run (for the catalog)."""
     out = []
+    chain = ["initial", "settled", "compaction", "spheres", "field"]
     for name in config["run"]:
         out += [t for t in scene_targets(name) if t.endswith(".nc")]
         wants = set(OUTPUTS[name])
-        chain = ["initial", "settled", "compaction", "spheres", "field"]
-        if wants & {"figures"}:
+        if "figures" in wants:
             out += [f"{RESULTS}/{name}/{c}.nc" for c in chain]
-        if wants & {"vtp"}:
+        if "vtp" in wants:
             out += [f"{RESULTS}/{name}/{c}.nc" for c in chain[:3]]
     for sweep, cases in SWEEP_CASES.items():
         out.append(f"{RESULTS}/sweeps/{sweep}/summary.nc")
-        out += [f"{RESULTS}/{key}/{c}.nc" for key, *_ in cases
-                for c in ("initial", "settled", "compaction")]
+        out += [
+            f"{RESULTS}/{key}/{c}.nc"
+            for key, *_ in cases
+            for c in ("initial", "settled", "compaction")
+        ]
     if table_scenes():
         out.append(f"{RESULTS}/paper_reference.nc")
-    return sorted(set(out))
+    return sorted(set(out)) + study_dataset_targets()
 
 
 def all_targets():
@@ -91,15 +122,81 @@ def all_targets():
     if table_scenes():
         out += [f"{RESULTS}/tables/stress_tensors.{e}" for e in ("csv", "md")]
     out.append(f"{RESULTS}/catalog.csv")
+    return out + study_targets()
+
+
+# The numerical studies (workflow/rules/studies.smk); their settings are the config's
+# `studies:` section, defaults in workflow/schemas/config.schema.yaml.
+STUDY_SCENES = (
+    STUDIES["compaction"]["scenes"]
+    if STUDIES["compaction"]["scenes"] is not None
+    else table_scenes()
+)
+for _name in STUDY_SCENES:
+    if _name not in SCENES:
+        raise ValueError(
+            f"config key 'studies.compaction.scenes': {_name!r} is not a scene of this run; "
+            f"defined: {', '.join(SCENES) or 'none'}"
+        )
+
+
+def study_compaction_cases():
+    """Compaction-study case name -> scene key: compaction_mu{friction}."""
+    return {f"compaction_mu{SCENES[n].contact.friction:g}": n for n in STUDY_SCENES}
+
+
+def study_compaction_settled(wildcards):
+    return [f"{RESULTS}/{n}/settled.nc" for n in study_compaction_cases().values()]
+
+
+STUDY_COMPACTION = (
+    {  # the compaction study's params: its cases, their stage parameters, names
+        "cases": list(study_compaction_cases()),
+        "scenes": {
+            c: parameters(SCENES[n], "compact")
+            for c, n in study_compaction_cases().items()
+        },
+        "names": {c: SCENES[n].name for c, n in study_compaction_cases().items()},
+    }
+)
+
+
+def study_row_files(wildcards=None):
+    out = [f"{STUDY_DIR}/analytic.nc"]
+    if STUDY_SCENES:
+        out.append(f"{STUDY_DIR}/compaction_dt.nc")
     return out
 
 
-# Cluster resources (workflow/profiles/slurm, README "Running on a SLURM cluster"): threads,
-# mem_mb and runtime (minutes) of a job from its scene, granular.resources.job_resources;
-# a retried job (`attempt` > 1) asks for more time and memory.
-from granular.resources import job_resources
+def study_stability_inputs(wildcards=None):
+    out = [f"{STUDY_DIR}/stability_cases.nc"]
+    if STUDIES["deep_column"]["enabled"]:
+        out.append(f"{STUDY_DIR}/deep_column.nc")
+    return out
 
 
+def study_targets():
+    """The studies' final files."""
+    if not STUDIES["enabled"]:
+        return []
+    return [f"{STUDY_DIR}/error_vs_runtime.{e}" for e in ("nc", "png", "md")] + [
+        f"{STUDY_DIR}/stability.{e}" for e in ("nc", "md")
+    ]
+
+
+def study_dataset_targets():
+    """Every netCDF file of the studies (for the catalog)."""
+    if not STUDIES["enabled"]:
+        return []
+    return (
+        study_row_files()
+        + study_stability_inputs()
+        + [f"{STUDY_DIR}/error_vs_runtime.nc", f"{STUDY_DIR}/stability.nc"]
+    )
+
+
+# Cluster resources (workflow/profiles/slurm/README.md): threads, mem_mb and runtime (minutes)
+# of a job from its scene; a retried job (`attempt` > 1) asks for more time and memory.
 def job_threads(stage):
     """`threads:` of a job of `stage` on the scene of its wildcards."""
     return lambda wildcards: job_resources(SCENES[wildcards.scene], stage)["threads"]
@@ -107,6 +204,8 @@ def job_threads(stage):
 
 def job_resource(stage, key):
     """A `resources:` entry (`mem_mb` or `runtime`) of a job of `stage` on its scene."""
+
     def value(wildcards, attempt):
         return job_resources(SCENES[wildcards.scene], stage, attempt)[key]
+
     return value

@@ -1,116 +1,26 @@
-# The paper's figures per scene (results/{scene}/figures/) and the sweep figures.
+# The paper's figures of each scene (results/{scene}/figures/), one rule driven by the table
+# workflow/data/figures.yaml, and the sweep figures.
 
 
-rule fig_settling:
+rule figure:
     input:
-        f"{RESULTS}/{{scene}}/settled.nc",
+        figure_input,
     output:
-        report(f"{RESULTS}/{{scene}}/figures/fig2_settling.png",
-               caption="../report/fig2.rst", category="{scene}"),
+        report(
+            f"{RESULTS}/{{scene}}/figures/{{figure}}.png",
+            caption="../report/figure.rst",
+            category="{scene}",
+        ),
+    log:
+        f"{RESULTS}/{{scene}}/logs/{{figure}}.log",
+    benchmark:
+        f"{RESULTS}/{{scene}}/benchmarks/{{figure}}.tsv"
     resources:
         mem_mb=job_resource("figures", "mem_mb"),
         runtime=job_resource("figures", "runtime"),
-    log:
-        f"{RESULTS}/{{scene}}/logs/fig2.log",
-    benchmark:
-        f"{RESULTS}/{{scene}}/benchmarks/fig2.tsv"
     params:
-        figure="settling_snapshot",
-    script:
-        "../scripts/figure.py"
-
-
-rule fig_assembly:
-    input:
-        f"{RESULTS}/{{scene}}/settled.nc",
-    output:
-        report(f"{RESULTS}/{{scene}}/figures/fig3-6_assembly.png",
-               caption="../report/fig3.rst", category="{scene}"),
-    resources:
-        mem_mb=job_resource("figures", "mem_mb"),
-        runtime=job_resource("figures", "runtime"),
-    log:
-        f"{RESULTS}/{{scene}}/logs/fig3.log",
-    benchmark:
-        f"{RESULTS}/{{scene}}/benchmarks/fig3.tsv"
-    params:
-        figure="assembly",
-    script:
-        "../scripts/figure.py"
-
-
-rule fig_reactions:
-    input:
-        f"{RESULTS}/{{scene}}/compaction.nc",
-    output:
-        report(f"{RESULTS}/{{scene}}/figures/fig4-7_reactions.png",
-               caption="../report/fig4.rst", category="{scene}"),
-    resources:
-        mem_mb=job_resource("figures", "mem_mb"),
-        runtime=job_resource("figures", "runtime"),
-    log:
-        f"{RESULTS}/{{scene}}/logs/fig4.log",
-    benchmark:
-        f"{RESULTS}/{{scene}}/benchmarks/fig4.tsv"
-    params:
-        figure="reactions",
-    script:
-        "../scripts/figure.py"
-
-
-rule fig_stresses:
-    input:
-        f"{RESULTS}/{{scene}}/compaction.nc",
-    output:
-        report(f"{RESULTS}/{{scene}}/figures/fig5-8_stresses.png",
-               caption="../report/fig5.rst", category="{scene}"),
-    resources:
-        mem_mb=job_resource("figures", "mem_mb"),
-        runtime=job_resource("figures", "runtime"),
-    log:
-        f"{RESULTS}/{{scene}}/logs/fig5.log",
-    benchmark:
-        f"{RESULTS}/{{scene}}/benchmarks/fig5.tsv"
-    params:
-        figure="normal_stresses",
-    script:
-        "../scripts/figure.py"
-
-
-rule fig_sigma33:
-    input:
-        f"{RESULTS}/{{scene}}/field.nc",
-    output:
-        report(f"{RESULTS}/{{scene}}/figures/fig9_sigma33.png",
-               caption="../report/fig9.rst", category="{scene}"),
-    resources:
-        mem_mb=job_resource("figures", "mem_mb"),
-        runtime=job_resource("figures", "runtime"),
-    log:
-        f"{RESULTS}/{{scene}}/logs/fig9.log",
-    benchmark:
-        f"{RESULTS}/{{scene}}/benchmarks/fig9.tsv"
-    params:
-        figure="sigma33_midsection",
-    script:
-        "../scripts/figure.py"
-
-
-rule fig_sigma1:
-    input:
-        f"{RESULTS}/{{scene}}/field.nc",
-    output:
-        report(f"{RESULTS}/{{scene}}/figures/fig10_sigma1.png",
-               caption="../report/fig10.rst", category="{scene}"),
-    resources:
-        mem_mb=job_resource("figures", "mem_mb"),
-        runtime=job_resource("figures", "runtime"),
-    log:
-        f"{RESULTS}/{{scene}}/logs/fig10.log",
-    benchmark:
-        f"{RESULTS}/{{scene}}/benchmarks/fig10.tsv"
-    params:
-        figure="principal_trajectories",
+        function=figure_entry("function"),
+        caption=figure_entry("caption"),
     script:
         "../scripts/figure.py"
 

@@ -8,13 +8,13 @@ rule vtp:
     output:
         settled=f"{RESULTS}/{{scene}}/settled.vtp",
         final=f"{RESULTS}/{{scene}}/final.vtp",
-    resources:
-        mem_mb=job_resource("vtp", "mem_mb"),
-        runtime=job_resource("vtp", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/vtp.log",
     benchmark:
         f"{RESULTS}/{{scene}}/benchmarks/vtp.tsv"
+    resources:
+        mem_mb=job_resource("vtp", "mem_mb"),
+        runtime=job_resource("vtp", "runtime"),
     script:
         "../scripts/vtp.py"
 
@@ -24,12 +24,12 @@ rule sweep_summary:
         sweep_cases_compaction,
     output:
         f"{RESULTS}/sweeps/{{sweep}}/summary.nc",
-    params:
-        coords=sweep_case_coords,
     log:
         f"{RESULTS}/sweeps/{{sweep}}/logs/summary.log",
     benchmark:
         f"{RESULTS}/sweeps/{{sweep}}/benchmarks/summary.tsv"
+    params:
+        coords=sweep_case_coords,
     script:
         "../scripts/sweep_summary.py"
 
@@ -47,17 +47,20 @@ rule paper_reference:
 
 rule stress_table:
     input:
-        compaction=lambda wildcards: [f"{RESULTS}/{n}/compaction.nc" for n in table_scenes()],
+        compaction=table_compactions,
         reference=f"{RESULTS}/paper_reference.nc",
     output:
-        csv=report(f"{RESULTS}/tables/stress_tensors.csv", caption="../report/table.rst",
-                   category="tables"),
+        csv=report(
+            f"{RESULTS}/tables/stress_tensors.csv",
+            caption="../report/table.rst",
+            category="tables",
+        ),
         md=f"{RESULTS}/tables/stress_tensors.md",
+    log:
+        f"{RESULTS}/logs/stress_table.log",
     params:
         scenes=table_scenes(),
         references=[config["scenes"][n]["reference"] for n in table_scenes()],
-    log:
-        f"{RESULTS}/logs/stress_table.log",
     script:
         "../scripts/stress_table.py"
 
@@ -65,11 +68,12 @@ rule stress_table:
 rule catalog:
     input:
         dataset_targets(),
-        study_dataset_targets(),
     output:
-        report(f"{RESULTS}/catalog.csv", caption="../report/catalog.rst", category="datasets"),
-    params:
-        results=RESULTS,
+        report(
+            f"{RESULTS}/catalog.csv",
+            caption="../report/catalog.rst",
+            category="datasets",
+        ),
     log:
         f"{RESULTS}/logs/catalog.log",
     script:

@@ -4,17 +4,17 @@
 rule generate:
     output:
         f"{RESULTS}/{{scene}}/initial.nc",
-    params:
-        scene=stage_params("generate"),
-        name=scene_name,
-    threads: job_threads("generate")
-    resources:
-        mem_mb=job_resource("generate", "mem_mb"),
-        runtime=job_resource("generate", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/generate.log",
     benchmark:
         f"{RESULTS}/{{scene}}/benchmarks/generate.tsv"
+    threads: job_threads("generate")
+    resources:
+        mem_mb=job_resource("generate", "mem_mb"),
+        runtime=job_resource("generate", "runtime"),
+    params:
+        scene=stage_params("generate"),
+        name=scene_name,
     script:
         "../scripts/generate.py"
 
@@ -24,17 +24,17 @@ rule settle:
         f"{RESULTS}/{{scene}}/initial.nc",
     output:
         f"{RESULTS}/{{scene}}/settled.nc",
-    params:
-        scene=stage_params("settle"),
-        name=scene_name,
-    threads: job_threads("settle")
-    resources:
-        mem_mb=job_resource("settle", "mem_mb"),
-        runtime=job_resource("settle", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/settle.log",
     benchmark:
         f"{RESULTS}/{{scene}}/benchmarks/settle.tsv"
+    threads: job_threads("settle")
+    resources:
+        mem_mb=job_resource("settle", "mem_mb"),
+        runtime=job_resource("settle", "runtime"),
+    params:
+        scene=stage_params("settle"),
+        name=scene_name,
     script:
         "../scripts/settle.py"
 
@@ -44,16 +44,16 @@ rule compact:
         f"{RESULTS}/{{scene}}/settled.nc",
     output:
         f"{RESULTS}/{{scene}}/compaction.nc",
-    params:
-        scene=stage_params("compact"),
-        name=scene_name,
-    threads: job_threads("compact")
-    resources:
-        mem_mb=job_resource("compact", "mem_mb"),
-        runtime=job_resource("compact", "runtime"),
     log:
         f"{RESULTS}/{{scene}}/logs/compact.log",
     benchmark:
         f"{RESULTS}/{{scene}}/benchmarks/compact.tsv"
+    threads: job_threads("compact")
+    resources:
+        mem_mb=job_resource("compact", "mem_mb"),
+        runtime=job_resource("compact", "runtime"),
+    params:
+        scene=stage_params("compact"),
+        name=scene_name,
     script:
         "../scripts/compact.py"

@@ -1,7 +1,7 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
 description: >
   The workflow's config. Scene mappings (`base`, each scene's `scene`, each sweep's `scene`)
-  are validated by granular's own scene schema (granular/schemas/scene.schema.yaml) when the
+  are validated by granular's own scene schema (granular/model/scene.schema.yaml) when the
   workflow starts, before any job runs.
 type: object
 additionalProperties: false
@@ -126,28 +126,32 @@ properties:
     additionalProperties: false
     description: the error-versus-run-time study and the stability suite (workflow/rules/studies.smk)
     properties:
-      enabled: {type: boolean, description: run the studies}
+      enabled: {type: boolean, default: true, description: run the studies}
       analytic:
         type: object
+        default: {}
         additionalProperties: false
         properties:
-          repeat: {type: integer, minimum: 1, description: timing repetitions of each analytic run}
+          repeat: {type: integer, minimum: 1, default: 3, description: timing repetitions of each analytic run}
       compaction:
         type: object
+        default: {}
         additionalProperties: false
         properties:
-          scenes: {type: [array, "null"], items: {type: string}, description: scenes whose compaction is timed (null = the table's scenes)}
-          duration: {type: number, exclusiveMinimum: 0, description: compaction time of each timed run (s)}
+          scenes: {type: [array, "null"], items: {type: string}, default: null, description: scenes whose compaction is timed (null = the table's scenes)}
+          duration: {type: number, exclusiveMinimum: 0, default: 0.2, description: compaction time of each timed run (s; the paper's is 1 s)}
       stability:
         type: object
+        default: {}
         additionalProperties: false
         properties:
-          duration: {type: number, exclusiveMinimum: 0, description: simulated time of each stability case (s)}
+          duration: {type: number, exclusiveMinimum: 0, default: 0.5, description: simulated time of each stability case (s)}
       deep_column:
         type: object
+        default: {}
         additionalProperties: false
         properties:
-          enabled: {type: boolean, description: run the deep-column case}
-          count: {type: integer, minimum: 1, description: particles of the deep column}
-          duration: {type: number, exclusiveMinimum: 0, description: settling time of the deep column (s)}
+          enabled: {type: boolean, default: true, description: run the deep-column case}
+          count: {type: integer, minimum: 1, default: 20000, description: particles of the deep column}
+          duration: {type: number, exclusiveMinimum: 0, default: 1.0, description: settling time of the deep column (s)}
 required: [scenes]

@@ -1,4 +1,7 @@
-from granular import catalog, stages
+import os
 
-stages.log_to(snakemake.log[0])
-catalog.write(snakemake.params.results, snakemake.output[0])
+from granular.io import catalog
+from granular.pipeline.logs import log_to
+
+log_to(snakemake.log[0])
+catalog.write(os.path.dirname(snakemake.output[0]), snakemake.output[0])

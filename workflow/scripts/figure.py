@@ -1,7 +1,5 @@
-import xarray as xr
+from granular.pipeline.figures import run_figure
+from granular.pipeline.logs import log_to
 
-from granular import figures, stages
-
-stages.log_to(snakemake.log[0])
-with xr.open_dataset(snakemake.input[0]) as ds:
-    getattr(figures, snakemake.params.figure)(ds.load(), snakemake.output[0])
+log_to(snakemake.log[0])
+run_figure(snakemake.params.function, snakemake.input[0], snakemake.output[0])

@@ -1,5 +1,7 @@
-from granular import stages
+from granular.pipeline import simulation
+from granular.pipeline.logs import log_to
+from granular.pipeline.params import scene_from_params
 
-stages.log_to(snakemake.log[0])
-scene = stages.scene_from_params(snakemake.params.scene, snakemake.params.name)
-stages.run_generate(scene, snakemake.output[0])
+log_to(snakemake.log[0])
+scene = scene_from_params(snakemake.params.scene, snakemake.params.name)
+simulation.run_generate(scene, snakemake.output[0])

@@ -1,6 +1,8 @@
-from granular import stages
+from granular.pipeline import simulation
+from granular.pipeline.logs import log_to
+from granular.pipeline.params import scene_from_params
 
-stages.log_to(snakemake.log[0])
-stages.set_threads(snakemake.threads)
-scene = stages.scene_from_params(snakemake.params.scene, snakemake.params.name)
-stages.run_settle(scene, snakemake.output[0], initial=snakemake.input[0])
+log_to(snakemake.log[0])
+simulation.set_threads(snakemake.threads)
+scene = scene_from_params(snakemake.params.scene, snakemake.params.name)
+simulation.run_settle(scene, snakemake.output[0], initial=snakemake.input[0])

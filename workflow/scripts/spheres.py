@@ -1,5 +1,6 @@
-from granular import stages
+from granular.pipeline import analysis
+from granular.pipeline.logs import log_to
 
-stages.log_to(snakemake.log[0])
-stages.run_spheres(snakemake.input[0], snakemake.output[0], snakemake.params.spacing,
-                   snakemake.params.radius)
+log_to(snakemake.log[0])
+analysis.run_spheres(snakemake.input[0], snakemake.output[0], snakemake.params.spacing,
+                     snakemake.params.radius)

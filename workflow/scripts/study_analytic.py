@@ -1,5 +1,5 @@
-from granular import stages
-from granular.studies import analytic
+from granular.pipeline.logs import log_to
+from granular.studies.error_vs_runtime import stages
 
-stages.log_to(snakemake.log[0])
-analytic.run_analytic(snakemake.output[0], repeat=snakemake.params.repeat)
+log_to(snakemake.log[0])
+stages.run_analytic(snakemake.output[0], repeat=snakemake.params.repeat)

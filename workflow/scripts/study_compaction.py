@@ -1,8 +1,9 @@
-from granular import stages
-from granular.studies import analytic
+from granular.pipeline.logs import log_to
+from granular.pipeline.params import scene_from_params
+from granular.studies.error_vs_runtime import stages
 
-stages.log_to(snakemake.log[0])
+log_to(snakemake.log[0])
 p = snakemake.params
-scenes = {case: (stages.scene_from_params(p.scenes[case], p.names[case]), settled)
+scenes = {case: (scene_from_params(p.scenes[case], p.names[case]), settled)
           for case, settled in zip(p.cases, snakemake.input)}
-analytic.run_compaction(scenes, snakemake.output[0], duration=p.duration)
+stages.run_compaction(scenes, snakemake.output[0], duration=p.duration)

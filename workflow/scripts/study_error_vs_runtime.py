@@ -1,6 +1,6 @@
-from granular import stages
-from granular.studies import analytic
+from granular.pipeline.logs import log_to
+from granular.studies.error_vs_runtime import stages
 
-stages.log_to(snakemake.log[0])
+log_to(snakemake.log[0])
 out = snakemake.output
-analytic.run_summary(list(snakemake.input), out.nc, out.png, out.md)
+stages.run_summary(list(snakemake.input), out.nc, out.png, out.md)

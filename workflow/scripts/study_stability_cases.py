@@ -1,5 +1,5 @@
-from granular import stages
-from granular.studies import stability
+from granular.pipeline.logs import log_to
+from granular.studies.stability import stages
 
-stages.log_to(snakemake.log[0])
-stability.run_suite(snakemake.output[0], duration=snakemake.params.duration)
+log_to(snakemake.log[0])
+stages.run_suite(snakemake.output[0], duration=snakemake.params.duration)

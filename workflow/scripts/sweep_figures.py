@@ -1,9 +1,7 @@
 import os
 
-import xarray as xr
+from granular.pipeline.figures import run_sweep_figures
+from granular.pipeline.logs import log_to
 
-from granular import figures, stages
-
-stages.log_to(snakemake.log[0])
-with xr.open_dataset(snakemake.input[0]) as ds:
-    figures.sweep_figures(ds.load(), os.path.dirname(snakemake.output[0]))
+log_to(snakemake.log[0])
+run_sweep_figures(snakemake.input[0], os.path.dirname(snakemake.output[0]))

@@ -1,4 +1,5 @@
-from granular import stages
+from granular.pipeline import analysis
+from granular.pipeline.logs import log_to
 
-stages.log_to(snakemake.log[0])
-stages.run_sweep_summary(snakemake.input, snakemake.output[0], **snakemake.params.coords)
+log_to(snakemake.log[0])
+analysis.run_sweep_summary(snakemake.input, snakemake.output[0], **snakemake.params.coords)

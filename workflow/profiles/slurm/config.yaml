@@ -1,8 +1,8 @@
 # Workflow profile for a SLURM cluster (snakemake-executor-plugin-slurm), Snakemake 9 syntax:
 #   snakemake --workflow-profile workflow/profiles/slurm
-# README, "Running on a SLURM cluster", explains each entry. Every job asks for its own
+# workflow/profiles/slurm/README.md explains each entry. Every job asks for its own
 # threads, mem_mb and runtime (minutes), computed from its scene by
-# granular.resources.job_resources (workflow/rules/common.smk); the rules without a scene
+# granular.pipeline.resources.job_resources (workflow/rules/common.smk); the rules without a scene
 # (tables, catalog, sweep summaries) take default-resources.
 executor: slurm
 jobs: 100                     # SLURM jobs queued or running at once

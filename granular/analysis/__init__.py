@@ -1,0 +1,10 @@
+"""Stress from contact forces, pure computation on states (dicts of arrays) and datasets;
+imports only :mod:`granular.model` (never the engine, numba, io or plots).
+
+- :mod:`granular.analysis.stress`    Eq. 1 (volume averaging) and Eq. 2 (wall reactions)
+- :mod:`granular.analysis.geometry`  exact volumes: caps, lenses, spheres clipped by walls
+- :mod:`granular.analysis.spheres`   representative spheres: porosity and stress
+- :mod:`granular.analysis.field`     3-D cubic splines, principal stresses and directions
+- :mod:`granular.analysis.sweeps`    the numbers of a sweep's summary
+- :mod:`granular.analysis.tables`    the paper's comparison table
+"""

@@ -1,0 +1,183 @@
+"""Where numba caches the compiled kernels: a folder keyed by the kernels' own sources.
+
+numba's ``cache=True`` checks only the source file of the function it loads: a kernel in
+``integrate.py`` that inlines or calls one of ``contact.py`` is loaded from the cache unchanged
+after ``contact.py`` changed, with the old callee compiled into it (wrong results or a crash
+when the callee's arguments changed). So unless the user chose a folder
+(``NUMBA_CACHE_DIR``), the kernels are cached under
+``granular/engine/__pycache__/numba-<key>``, the key a hash of :func:`kernel_sources`: the
+engine modules that import numba and every module of the package they import, directly or
+not (the model's time-step constants, for example). A change to one of them starts a fresh
+cache (and the folders of earlier sources are removed); a change anywhere else (a figure, a
+table, a study, the engine's Python side) recompiles nothing.
+
+numba's cache is not safe for processes that compile at once (numba issue #4807): saving a
+new overload of a kernel reads the index, takes the first free data-file number, writes the
+index and then the data. Two processes saving different overloads of one kernel together
+(two workflow jobs on a cold cache) take the same number, and the index can end up naming the
+other overload's machine code: the next run that loads it crashes (a segmentation fault in
+the first step). :func:`lock_numba_cache` makes every save and load of a cache under the
+chosen folder hold a lock on a file there (``fcntl.flock``: exclusive to save, shared to
+load), so saves happen one at a time and a load never sees an index entry whose data is not
+yet written.
+"""
+
+import ast
+import contextlib
+import functools
+import hashlib
+import os
+import shutil
+import sys
+from pathlib import Path
+
+ENGINE = Path(__file__).resolve().parent
+PACKAGE = ENGINE.parent
+PREFIX = "numba-"
+
+
+def _imports(path, package):
+    """The modules of ``package`` (a folder) that the module at ``path`` imports, as paths."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom) and node.level:
+            base = path.parent
+            for _ in range(node.level - 1):
+                base = base.parent
+            modules = [(node.module or "").split(".")]
+        elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith(package.name):
+            base, modules = package.parent, [node.module.split(".")]
+        elif isinstance(node, ast.Import):
+            base = package.parent
+            modules = [a.name.split(".") for a in node.names
+                       if a.name.split(".")[0] == package.name]
+        else:
+            continue
+        for parts in modules:
+            target = base.joinpath(*[x for x in parts if x])
+            names = [a.name for a in node.names] if isinstance(node, ast.ImportFrom) else []
+            candidates = [target.with_suffix(".py"), target / "__init__.py"]
+            found.update(c for c in candidates + [target / f"{n}.py" for n in names]
+                         if c.is_file())
+    return found
+
+
+def _uses_numba(path):
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import) and any(a.name.split(".")[0] == "numba"
+                                                for a in node.names):
+            return True
+        if isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] == "numba":
+            return True
+    return False
+
+
+def kernel_sources(engine=None):
+    """The source files the compiled kernels depend on, sorted: every module of the engine
+    folder that imports numba, and the package modules those import, transitively."""
+    engine = ENGINE if engine is None else Path(engine)
+    package = engine.parent
+    todo = [p for p in sorted(engine.glob("*.py")) if _uses_numba(p)]
+    seen = set()
+    while todo:
+        path = todo.pop()
+        if path in seen:
+            continue
+        seen.add(path)
+        todo.extend(_imports(path, package) - seen)
+    return sorted(seen)
+
+
+def source_key(engine=None):
+    """12 hex digits of the SHA-256 of :func:`kernel_sources`, names and contents."""
+    engine = ENGINE if engine is None else Path(engine)
+    h = hashlib.sha256()
+    for path in kernel_sources(engine):
+        h.update(str(path.relative_to(engine.parent)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:12]
+
+
+def use_source_keyed_cache(engine=None):
+    """Point numba's cache at this source's folder (no change when ``NUMBA_CACHE_DIR`` is set).
+    Returns the folder, or None when the user chose one or the package folder is read-only
+    (numba then falls back to its own user-wide cache)."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return None
+    engine = ENGINE if engine is None else Path(engine)
+    root = engine / "__pycache__"
+    folder = root / (PREFIX + source_key(engine))
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    for old in root.glob(PREFIX + "*"):
+        if old != folder:
+            shutil.rmtree(old, ignore_errors=True)   # another source's kernels
+    os.environ["NUMBA_CACHE_DIR"] = str(folder)      # for numba imported after this
+    if "numba" in sys.modules:                      # imported before granular
+        sys.modules["numba"].config.CACHE_DIR = str(folder)
+    return folder
+
+
+LOCK_NAME = ".granular-cache.lock"
+
+
+@contextlib.contextmanager
+def _flock(folder, exclusive):
+    """Hold ``fcntl.flock`` on ``folder/LOCK_NAME`` (made if absent) while in the block. Where
+    the file cannot be made (a read-only folder) or the file system has no locks (some
+    cluster mounts), the block runs unlocked, as numba alone would run it."""
+    import fcntl
+    fd = None
+    try:
+        fd = os.open(os.path.join(folder, LOCK_NAME), os.O_RDWR | os.O_CREAT, 0o666)
+        fcntl.flock(fd, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+    except OSError:
+        pass
+    try:
+        yield
+    finally:
+        if fd is not None:
+            os.close(fd)         # closing the descriptor releases the lock
+
+
+def _locked(method, exclusive):
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        root = _lock_root(self._cache_path)
+        if root is None:
+            return method(self, *args, **kwargs)
+        with _flock(root, exclusive):
+            return method(self, *args, **kwargs)
+    wrapper._granular_locked = True
+    return wrapper
+
+
+def _lock_root(cache_path):
+    """The folder holding the lock for a numba cache at ``cache_path``: numba's cache folder
+    (``NUMBA_CACHE_DIR``, granular's or the user's) when the path lies under it, else None
+    (other caches are left as numba keeps them)."""
+    import numba
+    root = numba.config.CACHE_DIR
+    if not root:
+        return None
+    root = os.path.abspath(root)
+    path = os.path.abspath(cache_path)
+    return root if os.path.commonpath([root, path]) == root else None
+
+
+def lock_numba_cache():
+    """Make numba's cache saves and loads under its cache folder hold the folder's lock
+    (exclusive to save, shared to load); once per process, before any kernel is loaded.
+    Without ``fcntl`` (not POSIX) numba is left as it is. Returns whether the lock is on."""
+    try:
+        import fcntl  # noqa: F401
+    except ImportError:
+        return False
+    from numba.core.caching import IndexDataCacheFile as cache_file
+    if not getattr(cache_file.save, "_granular_locked", False):
+        cache_file.save = _locked(cache_file.save, exclusive=True)
+        cache_file.load = _locked(cache_file.load, exclusive=False)
+    return True

@@ -1,0 +1,277 @@
+"""The one table of the variables the package writes: each variable's dims, units and long
+name, for every netCDF dataset (and the point arrays of the ParaView files).
+
+Units are UDUNITS strings, SI throughout (``"1"`` for a dimensionless number); an empty unit
+means a text variable, which gets no ``units`` attribute. Long names are ``str.format``
+templates: a few study variables name a setting of the run (``{target:g}``) that the writer
+passes as a keyword (:func:`attributes`).
+
+Keys are the variable names in the files. A name that means different things in different
+datasets has no bare key, only one ``section:name`` key per meaning; a writer names its
+section (``dataset="field"``) and :func:`entry` looks up ``section:name`` first, then
+``name``. The sections are ``state``, ``settle``, ``compaction``, ``trajectory``,
+``spheres``, ``field``, ``sweep``, ``paper``, ``analytic`` and ``stability``. The dims are
+those of the first dataset that has the variable; a dataset that stacks it along another
+dimension (trajectory frames over ``time``, study rows over ``run``) passes its own dims.
+"""
+
+from typing import NamedTuple
+
+import numpy as np
+import xarray as xr
+
+
+class Entry(NamedTuple):
+    """One variable: its dimensions, UDUNITS units ('' for text) and long name (template)."""
+    dims: tuple
+    units: str
+    long_name: str
+
+
+VARIABLES = {
+    # -- state: every state file (initial.nc, settled.nc, compaction.nc's final state)
+    "position": Entry(("particle", "i"), "m", "particle centre"),
+    "velocity": Entry(("particle", "i"), "m s-1", "particle velocity"),
+    "angular_velocity": Entry(("particle", "i"), "rad s-1", "particle angular velocity"),
+    "radius": Entry(("particle",), "m", "particle radius"),
+    "mass": Entry(("particle",), "kg", "particle mass"),
+    "contact_first": Entry(("contact",), "1", "first particle of the contact"),
+    "contact_second": Entry(("contact",), "1", "second particle, or -1-wall_index for a wall"),
+    "contact_force": Entry(("contact", "i"), "N", "contact force on first from second"),
+    "contact_point": Entry(("contact", "i"), "m", "contact point"),
+    "tangential_displacement": Entry(("contact", "i"), "m",
+                                     "integrated tangential displacement xi of the contact"),
+    "wall_present": Entry(("wall",), "1", "1 where the run has this wall"),
+    "wall_position": Entry(("wall",), "m", "wall plane coordinate along its axis"),
+    "wall_velocity": Entry(("wall", "i"), "m s-1", "wall velocity"),
+    "state_wall_force": Entry(("wall", "i"), "N",
+                              "force of the particles on each wall in this state"),
+    "state_time": Entry((), "s", "stage time of this state"),
+
+    # -- settle: settled.nc (also kinetic_energy and dt, shared with compaction.nc)
+    "settle:time": Entry(("time",), "s", "settling time"),
+    "kinetic_energy": Entry(("time",), "J", "kinetic energy"),
+    "snapshot": Entry(("snapshot",), "s", "requested time"),
+    "snapshot_time": Entry(("snapshot",), "s", "time of the snapshot"),
+    "snapshot_position": Entry(("snapshot", "particle", "i"), "m",
+                               "particle centre at the snapshot"),
+    "dt": Entry((), "s", "time step"),
+
+    # -- compaction: compaction.nc
+    "compaction:time": Entry(("time",), "s", "compaction time"),
+    "wall_force": Entry(("time", "wall", "i"), "N", "force of the particles on the wall"),
+    "wall_position_t": Entry(("time", "wall"), "m", "wall coordinate over time"),
+    "top_wall_z": Entry(("time",), "m", "top wall height"),
+    "compaction:vertical_strain": Entry(
+        ("time",), "1", "vertical strain: top wall travel over the initial packing height"),
+    "compaction:stress_eq1": Entry(("time", "i", "j"), "Pa",
+                                   "stress tensor by volume averaging of contact forces (Eq. 1)"),
+    "stress_eq2": Entry(("time", "i"), "Pa", "normal stresses from mean wall reactions (Eq. 2)"),
+    "equilibrium_error": Entry(
+        ("time",), "1", "vertical imbalance of all wall reactions and the weight, over the weight"),
+    "compaction:lateral_weight_fraction": Entry(
+        ("time",), "1", "fraction of the weight carried by the lateral walls"),
+    "box_volume": Entry(("time",), "m3", "current box volume"),
+    "weight": Entry((), "N", "weight of the particles"),
+
+    # -- trajectory: a trajectory file (position, velocity, angular_velocity over
+    #    (time, particle, i); radius, mass, contact_* and wall_force as above)
+    "trajectory:time": Entry(("time",), "s", "time"),
+    "contact_force_sum": Entry(("time", "particle", "i"), "N",
+                               "sum of the contact forces on the particle"),
+    "contact_frame": Entry(("contact",), "1", "time index of the contact"),
+
+    # -- spheres: spheres.nc, the representative spheres
+    "center": Entry(("sphere", "i"), "m", "centre of the representative sphere"),
+    "sphere_radius": Entry(("sphere",), "m", "radius of the sphere"),
+    "volume": Entry(("sphere",), "m3", "sphere volume clipped by the walls"),
+    "solid_volume": Entry(("sphere",), "m3", "volume of material in the sphere, overlaps excluded"),
+    "porosity": Entry(("sphere",), "1", "porosity of the sphere"),
+    "spheres:n_particles": Entry(("sphere",), "1", "particles with centre in the sphere"),
+    "spheres:stress": Entry(("sphere", "i", "j"), "Pa", "measurement-sphere stress tensor"),
+    "lattice_index": Entry(("sphere", "axis"), "1", "index of the sphere on the lattice"),
+    "box_lower": Entry(("i",), "m", "lower box corner"),
+    "box_upper": Entry(("i",), "m", "upper box corner"),
+    "lattice_x": Entry(("lattice_x",), "m", "lattice x coordinates"),
+    "lattice_y": Entry(("lattice_y",), "m", "lattice y coordinates"),
+    "lattice_z": Entry(("lattice_z",), "m", "lattice z coordinates"),
+
+    # -- field: field.nc, the stress field on the grid (its i, j carry long names)
+    "x": Entry(("x",), "m", "x coordinate of the grid point"),
+    "y": Entry(("y",), "m", "y coordinate of the grid point"),
+    "z": Entry(("z",), "m", "z coordinate of the grid point"),
+    "field:i": Entry(("i",), "", "tensor (row) or vector component index"),
+    "field:j": Entry(("j",), "", "tensor column index"),
+    "principal": Entry(("principal",), "1", "principal stress number, 1 = most compressive"),
+    "field:stress": Entry(("x", "y", "z", "i", "j"), "Pa",
+                          "stress tensor of the representative spheres interpolated and "
+                          "extrapolated by 3-D cubic splines (compression negative)"),
+    "principal_stress": Entry(("x", "y", "z", "principal"), "Pa",
+                              "principal stress: eigenvalue of the symmetric part of the stress, "
+                              "1 = most compressive (most negative)"),
+    "principal_direction": Entry(("x", "y", "z", "i", "principal"), "1",
+                                 "unit principal direction (eigenvector) of each principal "
+                                 "stress, largest-magnitude component positive"),
+
+    # -- sweep: a sweep's summary.nc, one row per case
+    "shear_stress": Entry(("case",), "Pa", "shear stress magnitude of Eq. 1"),
+    "normal_anisotropy": Entry(("case",), "1", "normal-stress anisotropy of Eq. 1"),
+    "stress_ratio": Entry(("case",), "1", "lateral to vertical normal stress ratio (Eq. 1)"),
+    "sweep:lateral_weight_fraction": Entry(("case",), "1", "weight fraction on the lateral walls"),
+    "solid_fraction": Entry(("case",), "1", "solid fraction at the start of compaction"),
+    "sweep:stress_eq1": Entry(("case", "i", "j"), "Pa", "Eq. 1 stress at the end of compaction"),
+    "friction": Entry(("case",), "1", "friction coefficient"),
+    "count": Entry(("case",), "1", "particle count N"),
+    "seed": Entry(("case",), "1", "generator seed"),
+
+    # -- paper: paper_reference.nc, the values the paper reports (friction as above)
+    "paper:stress_eq1": Entry(("case", "i", "j"), "Pa", "paper: Eq. 1 stress tensor at t = 1 s"),
+    "paper:vertical_strain": Entry(("case",), "1", "paper: vertical strain at t = 1 s"),
+    "eq1_eq2_difference_max": Entry(("case",), "1", "paper: largest Eq. 1 - Eq. 2 difference"),
+    "equilibrium_error_min": Entry(("case",), "1", "paper: smallest equilibrium error"),
+    "equilibrium_error_max": Entry(("case",), "1", "paper: largest equilibrium error"),
+    "paper:lateral_weight_fraction": Entry(("case",), "1",
+                                           "paper: weight fraction on the lateral walls"),
+
+    # -- analytic: the error-against-run-time study's rows (analytic.nc, compaction_dt.nc;
+    #    dt as above, over run) ...
+    "analytic:case": Entry(("run",), "", "case of the study"),
+    "quantity": Entry(("run",), "", "measured quantity"),
+    "scheme": Entry(("run",), "", "integration scheme"),
+    "dt_fraction": Entry(("run",), "1",
+                         "time step over the case's contact period (integrator.dt_fraction)"),
+    "value": Entry(("run",), "1", "measured value (SI units of the quantity)"),
+    "exact": Entry(("run",), "1",
+                   "closed-form value, or the reference run's (SI units of the quantity)"),
+    "error": Entry(("run",), "1", "relative error against the closed form or the reference run"),
+    "run_time": Entry(("run",), "s",
+                      "wall-clock run time, best of the repeats, compilation excluded"),
+    "cpu_time": Entry(("run",), "s",
+                      "CPU time of the process over the same runs (best of the repeats)"),
+    "bound_fraction": Entry(("run",), "1",
+                            "the scheme's single-contact stability bound over the contact period"),
+    "stable": Entry(("run",), "1", "1 when the run finished, 0 when the guard stopped it"),
+    "reference_difference": Entry(("compaction_case", "compaction_quantity"), "1",
+                                  "difference of the Gear-5 and Verlet reference runs"),
+    #    ... and its summary (error_vs_runtime.nc): one fit per (case, quantity, scheme)
+    "fit_case": Entry(("fit",), "", "case"),
+    "fit_quantity": Entry(("fit",), "", "quantity"),
+    "fit_scheme": Entry(("fit",), "", "scheme"),
+    "order": Entry(("fit",), "1", "observed order: slope of log error vs log dt for "
+                                  "dt_fraction <= {fit_max_fraction:g}"),
+    "order_points": Entry(("fit",), "1", "number of time steps in the fit"),
+    "error_at_default": Entry(("fit",), "1", "relative error at the scheme's default "
+                                             "dt_fraction (log-log interpolated)"),
+    "fraction_within_target": Entry(("fit",), "1", "largest tested dt_fraction with error <= "
+                                                   "{target:g} there and below"),
+    "fraction_from_fit": Entry(("fit",), "1",
+                               "dt_fraction where the fitted power law reaches {target:g}"),
+    "largest_stable_fraction": Entry(("fit",), "1", "largest dt_fraction that ran stably"),
+    "exact_to_roundoff": Entry(("fit",), "1",
+                               "1 when every error is below {roundoff:g} (round-off)"),
+    "recommended_dt_fraction": Entry(("scheme_name",), "1",
+                                     "largest tested dt_fraction keeping {critical} within "
+                                     "{target:g} in every case"),
+    "recommendation_set_by": Entry(("scheme_name",), "", "case/quantity that sets it"),
+    "default_dt_fraction": Entry(("scheme_name",), "1",
+                                 "dt_fraction of dt: auto when the scene gives none"),
+
+    # -- stability: the stability suite's records (stability_cases.nc, deep_column.nc)
+    "group": Entry(("case",), "", "group of the case"),
+    "description": Entry(("case",), "", "the scene"),
+    "stability:n_particles": Entry(("case",), "1", "number of particles"),
+    "duration": Entry(("case",), "s", "simulated time of the runs"),
+    "dt_auto": Entry(("case",), "s", "time step chosen by dt: auto"),
+    "dt_bound": Entry(("case",), "s", "stability bound of the scene's stiffest single contact"),
+    "dt_forced": Entry(("case",), "s", "the too-large explicit time step of the (last) forced run"),
+    "forced_factor": Entry(("case",), "1", "its factor over the stability bound"),
+    "forced_stable_factors": Entry(("case",), "",
+                                   "smaller factors whose forced runs ran to the end"),
+    "auto_outcome": Entry(("case",), "", "outcome of the dt: auto run"),
+    "auto_stable": Entry(("case",), "1", "1 when the dt: auto run finished without the guard"),
+    "auto_message": Entry(("case",), "", "the guard's message, if it stopped the dt: auto run"),
+    "auto_time": Entry(("case",), "s", "simulated time reached by the dt: auto run"),
+    "auto_run_time": Entry(("case",), "s", "wall-clock time of the dt: auto run"),
+    "max_overlap": Entry(("case",), "1", "largest overlap over the smaller radius (dt: auto run)"),
+    "expected_overlap": Entry(("case",), "1",
+                              "largest overlap over the radius of the closed form (impacts)"),
+    "energy_scale": Entry(("case",), "J", "largest kinetic + elastic energy of the dt: auto run"),
+    "energy_growth": Entry(("case",), "1", "largest rise of B = KE + elastic + potential - wall "
+                                           "work above its initial value, over the energy scale"),
+    "energy_change": Entry(("case",), "1",
+                           "final change of B over the energy scale (negative: dissipated)"),
+    "wall_work": Entry(("case",), "J", "work done by the moving walls on the particles"),
+    "guard_growth": Entry(("case",), "1",
+                          "largest rise of B above its running minimum over the scale (guard)"),
+    "refused": Entry(("case",), "1", "1 when the scene with the too-large explicit dt was refused"),
+    "refusal_message": Entry(("case",), "", "the TimeStepError message"),
+    "names_bound": Entry(("case",), "1",
+                         "1 when the refusal names the stability bound and its value"),
+    "forced_stopped": Entry(("case",), "1", "1 when the guard stopped the forced too-large-dt run"),
+    "forced_guard": Entry(("case",), "",
+                          "which guard stopped it: energy jump, overlap, non-finite, none"),
+    "forced_time": Entry(("case",), "s", "simulated time at which the forced run stopped or ended"),
+    "forced_max_overlap": Entry(("case",), "1",
+                                "largest overlap of the forced run over the smaller radius"),
+    "forced_message": Entry(("case",), "", "the guard's message of the forced run"),
+    "output_written": Entry(("case",), "1", "1 when the forced run wrote its output file"),
+    "output_finite": Entry(("case",), "1", "1 when every written output value is finite"),
+    "lastgood_written": Entry(("case",), "1", "1 when the forced run kept its last good state"),
+    "lastgood_finite": Entry(("case",), "1",
+                             "1 when the kept last good state is finite throughout"),
+
+    # -- paraview: point arrays of a particles .vtp that no dataset has (radius, velocity,
+    #    angular_velocity and mass as in the state)
+    "force_sum": Entry(("particle",), "N",
+                       "sum of the contact force magnitudes |F_ij| over particle contacts"),
+}
+"""name (or ``section:name``) -> :class:`Entry`."""
+
+ANALYTIC_ROWS = ("case", "quantity", "scheme", "dt_fraction", "dt", "value", "exact", "error",
+                 "run_time", "cpu_time", "bound_fraction", "stable")
+"""The variables of a row of the error-against-run-time study (section ``analytic``), in
+file order."""
+
+ANALYTIC_FITS = ("fit_case", "fit_quantity", "fit_scheme", "order", "order_points",
+                 "error_at_default", "fraction_within_target", "fraction_from_fit",
+                 "largest_stable_fraction", "exact_to_roundoff")
+"""The variables of a fit of that study's summary, in file order."""
+
+STABILITY_FIELDS = (
+    "group", "description", "n_particles", "duration", "dt_auto", "dt_bound", "dt_forced",
+    "forced_factor", "forced_stable_factors", "auto_outcome", "auto_stable", "auto_message",
+    "auto_time", "auto_run_time", "max_overlap", "expected_overlap", "energy_scale",
+    "energy_growth", "energy_change", "wall_work", "guard_growth", "refused", "refusal_message",
+    "names_bound", "forced_stopped", "forced_guard", "forced_time", "forced_max_overlap",
+    "forced_message", "output_written", "output_finite", "lastgood_written", "lastgood_finite")
+"""The variables of a record of the stability suite (section ``stability``), in file order."""
+
+
+def entry(name, dataset=None):
+    """The :class:`Entry` of variable ``name`` in section ``dataset``: ``dataset:name`` where
+    the table has it, else ``name``."""
+    if dataset is not None and f"{dataset}:{name}" in VARIABLES:
+        return VARIABLES[f"{dataset}:{name}"]
+    if name in VARIABLES:
+        return VARIABLES[name]
+    raise KeyError(f"no variable {name!r} in the table of granular.io.variables"
+                   + (f" (section {dataset!r})" if dataset else ""))
+
+
+def attributes(name, dataset=None, **fields):
+    """The attributes ``units`` (left out for text) and ``long_name`` of a variable; ``fields``
+    fill the long name's template."""
+    e = entry(name, dataset)
+    long_name = e.long_name.format(**fields)
+    return {"units": e.units, "long_name": long_name} if e.units else {"long_name": long_name}
+
+
+def variable(name, data, dims=None, dataset=None, **fields):
+    """An ``xarray.Variable`` of ``data`` with the table's dims (or ``dims``) and attributes."""
+    return xr.Variable(entry(name, dataset).dims if dims is None else dims, np.asarray(data),
+                       attributes(name, dataset, **fields))
+
+
+def variables(dataset, data):
+    """``{name: variable(name, values, dataset=dataset)}`` for the items of ``data``."""
+    return {name: variable(name, values, dataset=dataset) for name, values in data.items()}

@@ -1,0 +1,563 @@
+"""Validated scene parameters for the granular DEM engine.
+
+Units are SI throughout: metres, kilograms, seconds (hence m/s, m/s^2, Pa, kg/m^3,
+J, rad/s and 1/s for damping rates).
+
+A scene is read from a mapping (``Scene.from_mapping``) or a YAML file
+(``Scene.from_yaml``). Its structure, types, ranges and defaults come from the JSON
+schema ``granular/model/scene.schema.yaml`` (Draft 2020-12, shared with the
+Snakemake workflow); the physical cross-checks that a schema cannot express are done
+here. Every failure raises ``SceneError`` with one message naming the key path, the
+offending value and what is allowed. The defaults are the frictionless scene of
+Balevicius & Markauskas (2007). Build scenes through ``from_mapping``/``from_yaml``/
+``updated``: constructing the dataclasses directly skips validation.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+import re
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, is_dataclass
+from functools import cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import numpy as np
+import yaml
+
+from .mapping import deep_merge
+from .timestep import default_dt_fraction
+
+WALL_LABELS = ("x_min", "x_max", "y_min", "y_max", "z_min", "z_max")
+"""The six box walls, in the order of every wall dimension (a wall index is into this)."""
+_EXPLICIT_ARRAYS = ("position", "velocity", "radius", "angular_velocity")
+
+
+class SceneError(ValueError):
+    """A scene mapping or file that is malformed or physically inconsistent."""
+
+
+def wall_sign(label):
+    """+1 for a lower wall (``x_min``, ...), -1 for an upper one: the sign of its inward
+    normal along its axis, so that a wall at coordinate ``x`` is the plane ``n . r = sign x``."""
+    return 1.0 if label.endswith("min") else -1.0
+
+
+def wall_normal(label):
+    """Inward unit normal of a box wall label, e.g. ``z_min`` -> (0, 0, 1)."""
+    n = np.zeros(3)
+    n["xyz".index(label[0])] = wall_sign(label)
+    return n
+
+
+# --------------------------------------------------------------------------- data
+
+
+@dataclass(frozen=True, eq=False)
+class Explicit:
+    """Hand-placed particles; arrays are read-only float64.
+
+    position (N, 3) m, velocity (N, 3) m/s, radius (N,) m, angular_velocity (N, 3)
+    rad/s; overlap_tolerance: allowed initial overlap (particle-particle and
+    particle-wall) as a fraction of the smaller radius.
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    radius: np.ndarray
+    angular_velocity: np.ndarray
+    overlap_tolerance: float
+
+    @property
+    def n(self) -> int:
+        """Number of particles N."""
+        return len(self.radius)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Explicit):
+            return NotImplemented
+        return self.overlap_tolerance == other.overlap_tolerance and all(
+            np.array_equal(getattr(self, k), getattr(other, k)) for k in _EXPLICIT_ARRAYS
+        )
+
+    def __hash__(self) -> int:
+        return hash((self.overlap_tolerance, *(getattr(self, k).tobytes() for k in _EXPLICIT_ARRAYS)))
+
+
+@dataclass(frozen=True)
+class Particles:
+    """The particles: generated one per cubic grid cell, or hand-placed (``explicit``).
+
+    count: number of generated particles; radius_min, radius_max: radius range (m);
+    total_mass: kg the generated particle masses are scaled to, or None to use the density
+    as is (explicit particles always keep the density);
+    cell_size: grid cell edge (m); max_speed: initial speeds uniform in [0, max_speed]
+    (m/s); seed: random seed; explicit: hand-placed particles, or None to generate.
+    """
+
+    count: int
+    radius_min: float
+    radius_max: float
+    total_mass: float | None
+    cell_size: float
+    max_speed: float
+    seed: int
+    explicit: Explicit | None
+
+
+@dataclass(frozen=True)
+class Material:
+    """Elastic material: density (kg/m^3), youngs_modulus (Pa), poisson_ratio (-), shear_modulus (Pa)."""
+
+    density: float
+    youngs_modulus: float
+    poisson_ratio: float
+    shear_modulus: float
+
+
+@dataclass(frozen=True)
+class Contact:
+    """Contact law: alpha 1.0 (Hooke) or 1.5 (Hertz); friction coefficient mu (-);
+    damping_normal gamma_n and damping_tangential gamma_t (1/s)."""
+
+    alpha: float
+    friction: float
+    damping_normal: float
+    damping_tangential: float
+
+
+@dataclass(frozen=True)
+class Box:
+    """Domain corners lower/upper (m; None = unbounded on that side) and the walls present."""
+
+    lower: tuple[float | None, float | None, float | None]
+    upper: tuple[float | None, float | None, float | None]
+    walls: tuple[str, ...]
+
+    def bound(self, label: str) -> float | None:
+        """Coordinate (m) of the plane of wall ``label`` (one of WALL_LABELS), None if unbounded."""
+        if label not in WALL_LABELS:
+            raise ValueError(f"unknown wall label {label!r}; expected one of {', '.join(WALL_LABELS)}")
+        return (self.lower if label.endswith("min") else self.upper)["xyz".index(label[0])]
+
+
+@dataclass(frozen=True)
+class Integrator:
+    """Time integration: scheme 'gear5' or 'verlet'; dt in s or 'auto'; dt_fraction of the
+    shortest contact period used when dt is 'auto', None for the scheme's
+    :data:`granular.model.timestep.DEFAULT_DT_FRACTION` (:attr:`auto_fraction`); max_impact_velocity (m/s) for the Hertz
+    auto dt, None = estimated by the engine; skin (m) of the Verlet list at rest
+    (widened up to 3x while particles move fast), None = engine default (0.3 R_max)."""
+
+    scheme: str
+    dt: float | str
+    dt_fraction: float | None
+    max_impact_velocity: float | None
+    skin: float | None
+
+    @property
+    def auto_fraction(self) -> float:
+        """The fraction of the contact period ``dt: auto`` takes: dt_fraction, else the
+        scheme's default (kept apart so that a scene updated to another scheme gets that
+        scheme's default)."""
+        return default_dt_fraction(self.scheme) if self.dt_fraction is None else self.dt_fraction
+
+
+@dataclass(frozen=True)
+class Settle:
+    """Settling under gravity: settled when the kinetic energy stays below
+    kinetic_energy_threshold (J) over the trailing window (s); gives up after max_time (s);
+    samples every sample_interval (s); snapshots at snapshot_times (s)."""
+
+    kinetic_energy_threshold: float
+    window: float
+    max_time: float
+    sample_interval: float
+    snapshot_times: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Compact:
+    """Compaction: wall (a WALL_LABELS label, placed by the engine at the highest particle)
+    moves at velocity (m/s, along its axis) for duration (s), sampled every sample_interval (s)."""
+
+    wall: str
+    velocity: float
+    duration: float
+    sample_interval: float
+
+
+@dataclass(frozen=True)
+class Guard:
+    """Run guard: an overlap above max_overlap_fraction of the smaller radius stops the run,
+    and so does a rise of the mechanical energy less the walls' work above max_energy_jump of
+    the largest kinetic + elastic energy (None: no energy guard)."""
+
+    max_overlap_fraction: float
+    max_energy_jump: float | None
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """Checkpoints of long stages: the full state every interval (s of simulated time), or
+    none when interval is None."""
+
+    interval: float | None
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A complete, validated scene. gravity is (gx, gy, gz) in m/s^2."""
+
+    name: str
+    particles: Particles
+    material: Material
+    contact: Contact
+    box: Box
+    gravity: tuple[float, float, float]
+    integrator: Integrator
+    settle: Settle
+    compact: Compact
+    guard: Guard
+    checkpoint: Checkpoint
+
+    @property
+    def frictional(self) -> bool:
+        """True when the friction coefficient is > 0."""
+        return self.contact.friction > 0
+
+    @property
+    def n_particles(self) -> int:
+        """Number of particles: N of the explicit particles, else particles.count."""
+        ex = self.particles.explicit
+        return ex.n if ex is not None else self.particles.count
+
+    @classmethod
+    def from_mapping(cls, mapping: Mapping[str, Any]) -> Scene:
+        """Validate a (partial) scene mapping, fill defaults and build the Scene.
+
+        The mapping is not modified; tuples and numpy arrays/scalars are accepted as values.
+        """
+        if not isinstance(mapping, Mapping):
+            raise SceneError(f"scene = {_show(mapping)} is not allowed: a scene must be a mapping of sections")
+        data = _plain(mapping, [])
+        validator = _validator()
+        error = jsonschema.exceptions.best_match(validator.iter_errors(data))  # also fills defaults
+        if error is not None:
+            raise _schema_error(error, validator.schema)
+        scene = _build(data)
+        _check(scene)
+        return scene
+
+    @classmethod
+    def from_yaml(cls, path: str | Path) -> Scene:
+        """Read a scene from a YAML file (an empty file gives the defaults).
+
+        Floats such as 3e5 and 0.3e6 are read as numbers (YAML 1.2), and duplicate keys
+        are refused. A missing or unreadable file raises SceneError naming it.
+        """
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise SceneError(f"scene file {str(path)!r} cannot be read: {exc}") from None
+        try:
+            data = yaml.load(text, Loader=_Loader)
+        except yaml.YAMLError as exc:
+            raise SceneError(f"scene file {str(path)!r} is not valid YAML: {exc}") from None
+        return cls.from_mapping({} if data is None else data)
+
+    def to_mapping(self) -> dict[str, Any]:
+        """The fully defaulted scene as plain JSON-serialisable Python (dict, list, float, int, str, None)."""
+        return _jsonable(self)
+
+    def updated(self, overrides: Mapping[str, Any]) -> Scene:
+        """A new scene: ``overrides`` deep-merged into this one, then validated again.
+
+        Mappings merge key by key; any other value (lists included) replaces. An
+        ``particles.explicit`` mapping replaces the explicit block as a whole, because its
+        arrays must agree in length.
+        """
+        if not isinstance(overrides, Mapping):
+            raise SceneError(f"scene overrides = {_show(overrides)} are not allowed: overrides must be a mapping")
+        return Scene.from_mapping(deep_merge(self.to_mapping(), overrides,
+                                             replace=(("particles", "explicit"),)))
+
+
+# ----------------------------------------------------------------- schema, errors
+
+
+def _key(path) -> str:
+    """'material.poisson_ratio', 'box.walls[1]' from a path of keys and list indices."""
+    if isinstance(path, str):
+        return path
+    out = ""
+    for part in path:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out
+
+
+def _show(value: Any) -> str:
+    text = repr(value.tolist() if isinstance(value, np.ndarray) else value)
+    return text if len(text) <= 80 else text[:76] + " ..."
+
+
+def _fail(path, value: Any, allowed: str) -> SceneError:
+    return SceneError(f"scene key '{_key(path)}' = {_show(value)} is not allowed: {allowed}")
+
+
+def _plain(value: Any, path: list) -> Any:
+    """Copy into plain dict/list/scalars; refuse non-string keys and non-finite numbers."""
+    if isinstance(value, Mapping):
+        out = {}
+        for k, v in value.items():
+            if not isinstance(k, str):
+                where = f"scene key '{_key(path)}'" if path else "the scene"
+                raise SceneError(f"{where} has the key {k!r}, which is not allowed: keys must be strings")
+            out[k] = _plain(v, path + [k])
+        return out
+    if isinstance(value, (np.ndarray, np.generic)):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_plain(v, path + [i]) for i, v in enumerate(value)]
+    if (isinstance(value, float) and not math.isfinite(value)) or (
+        isinstance(value, int) and not isinstance(value, bool) and abs(value) > sys.float_info.max
+    ):
+        raise _fail(path, value, "numbers must be finite (NaN and infinity are refused)")
+    return value
+
+
+@cache
+def defaults() -> "Scene":
+    """The scene of the schema's defaults alone (where code needs a default that a scene
+    has switched off, e.g. the energy guard's allowance)."""
+    return Scene.from_mapping({})
+
+
+@cache
+def _validator() -> jsonschema.protocols.Validator:
+    """Draft 2020-12 validator for the scene schema that fills `default:` values in place
+    and counts only true ints (not 2.0, not bools) as integers."""
+    text = resources.files("granular.model").joinpath("scene.schema.yaml").read_text(encoding="utf-8")
+    schema = yaml.load(text, Loader=_Loader)
+    base = jsonschema.Draft202012Validator
+    base.check_schema(schema)
+    check_properties = base.VALIDATORS["properties"]
+
+    def properties_with_defaults(validator, properties, instance, schema):
+        if validator.is_type(instance, "object"):
+            for key, sub in properties.items():
+                if "default" in sub:
+                    instance.setdefault(key, copy.deepcopy(sub["default"]))
+        yield from check_properties(validator, properties, instance, schema)
+
+    types = base.TYPE_CHECKER.redefine("integer", lambda _, x: isinstance(x, int) and not isinstance(x, bool))
+    cls = jsonschema.validators.extend(base, {"properties": properties_with_defaults}, type_checker=types)
+    return cls(schema)
+
+
+def _schema_error(error: jsonschema.ValidationError, schema: dict) -> SceneError:
+    path = list(error.absolute_path)
+    if error.validator == "additionalProperties":
+        known = list(error.schema.get("properties", {}))
+        extra = next(k for k in error.instance if k not in known)
+        close = difflib.get_close_matches(extra, known, n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        where = f"in '{_key(path)}'" if path else "at the top level"
+        return _fail(path + [extra], error.instance[extra], f"unknown key{hint}; the keys allowed {where} are: {', '.join(known)}")
+    if error.validator == "required":
+        missing = next(k for k in error.validator_value if k not in error.instance)
+        return SceneError(f"scene key '{_key(path + [missing])}' is missing: it is required when '{_key(path)}' is given")
+    # The rule is the description of the innermost schema on the failing schema path.
+    node, allowed = schema, "see granular/model/scene.schema.yaml"
+    for part in error.absolute_schema_path:
+        try:
+            node = node[part]
+        except (KeyError, IndexError, TypeError):
+            break
+        if isinstance(node, dict) and isinstance(node.get("description"), str):
+            allowed = node["description"]
+    if not path:
+        return SceneError(f"scene = {_show(error.instance)} is not allowed: {allowed}")
+    return _fail(path, error.instance, allowed)
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that reads 1e-3 / 0.3e6 as floats (YAML 1.2) and refuses duplicate keys."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
+def _construct_mapping(loader: _Loader, node: yaml.MappingNode) -> dict:
+    keys = [k.value for k, _ in node.value if isinstance(k, yaml.ScalarNode)]
+    seen: set[str] = set()
+    for key in keys:
+        if key in seen:
+            raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}", node.start_mark)
+        seen.add(key)
+    return loader.construct_mapping(node, deep=True)
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+# ------------------------------------------------------------ build and checks
+
+
+def _opt(value: Any) -> float | None:
+    return None if value is None else float(value)
+
+
+def _build(d: dict) -> Scene:
+    """Scene from a schema-valid, defaulted plain mapping."""
+    p, m, c, b, i, s, k = (d[x] for x in ("particles", "material", "contact", "box", "integrator", "settle", "compact"))
+    return Scene(
+        name=d["name"],
+        particles=Particles(
+            count=p["count"],
+            radius_min=float(p["radius_min"]),
+            radius_max=float(p["radius_max"]),
+            total_mass=_opt(p["total_mass"]),
+            cell_size=float(p["cell_size"]),
+            max_speed=float(p["max_speed"]),
+            seed=p["seed"],
+            explicit=None if p["explicit"] is None else _explicit(p["explicit"]),
+        ),
+        material=Material(**{key: float(v) for key, v in m.items()}),
+        contact=Contact(**{key: float(v) for key, v in c.items()}),
+        box=Box(tuple(map(_opt, b["lower"])), tuple(map(_opt, b["upper"])), tuple(b["walls"])),
+        gravity=tuple(map(float, d["gravity"])),
+        integrator=Integrator(
+            scheme=i["scheme"],
+            dt=i["dt"] if i["dt"] == "auto" else float(i["dt"]),
+            dt_fraction=_opt(i["dt_fraction"]),
+            max_impact_velocity=_opt(i["max_impact_velocity"]),
+            skin=_opt(i["skin"]),
+        ),
+        settle=Settle(
+            kinetic_energy_threshold=float(s["kinetic_energy_threshold"]),
+            window=float(s["window"]),
+            max_time=float(s["max_time"]),
+            sample_interval=float(s["sample_interval"]),
+            snapshot_times=tuple(map(float, s["snapshot_times"])),
+        ),
+        compact=Compact(k["wall"], float(k["velocity"]), float(k["duration"]), float(k["sample_interval"])),
+        guard=Guard(float(d["guard"]["max_overlap_fraction"]), _opt(d["guard"]["max_energy_jump"])),
+        checkpoint=Checkpoint(_opt(d["checkpoint"]["interval"])),
+    )
+
+
+def _explicit(d: dict) -> Explicit:
+    """Explicit particles with consistent lengths (broadcasting a scalar radius)."""
+    position = np.array(d["position"], dtype=np.float64)
+    n = len(position)
+
+    def sized(key: str, shape: tuple, value: Any) -> np.ndarray:
+        arr = np.array(value, dtype=np.float64).reshape(shape)  # empty list -> (0, 3)
+        if len(arr) != n:
+            raise _fail(f"particles.explicit.{key}", value, f"it has {len(arr)} entries but particles.explicit.position has {n}; give one per particle")
+        arr.flags.writeable = False
+        return arr
+
+    position.flags.writeable = False
+    r = d["radius"]
+    return Explicit(
+        position=position,
+        velocity=sized("velocity", (-1, 3), d.get("velocity", np.zeros((n, 3)))),
+        radius=sized("radius", (-1,), r if isinstance(r, list) else [r] * n),
+        angular_velocity=sized("angular_velocity", (-1, 3), d.get("angular_velocity", np.zeros((n, 3)))),
+        overlap_tolerance=float(d["overlap_tolerance"]),
+    )
+
+
+def _check(scene: Scene) -> None:
+    """Physical cross-checks that the schema cannot express."""
+    p, b, st, co = scene.particles, scene.box, scene.settle, scene.compact
+    if p.radius_max < p.radius_min:
+        raise _fail("particles.radius_max", p.radius_max, f"it must be >= particles.radius_min = {p.radius_min}")
+    for a, axis in enumerate("xyz"):
+        lo, hi = b.lower[a], b.upper[a]
+        if lo is not None and hi is not None and not lo < hi:
+            raise _fail(f"box.upper[{a}]", hi, f"the {axis} upper bound must exceed box.lower[{a}] = {lo}")
+    for wall in b.walls:
+        if b.bound(wall) is None:
+            side = "box.lower" if wall.endswith("min") else "box.upper"
+            raise _fail("box.walls", list(b.walls), f"wall '{wall}' needs a bound, but {side}[{'xyz'.index(wall[0])}] is null (unbounded)")
+    if p.explicit is None:
+        if p.cell_size < 2 * p.radius_max:
+            raise _fail("particles.cell_size", p.cell_size, f"it must be >= 2 * particles.radius_max = {2 * p.radius_max}, else generated particles overlap")
+        for a, axis in ((0, "x"), (1, "y")):
+            lo, hi = b.lower[a], b.upper[a]
+            if lo is None or hi is None:
+                key = "box.lower" if lo is None else "box.upper"
+                raise _fail(f"{key}[{a}]", None, f"generated particles (particles.explicit is null) need the {axis} axis bounded on both sides for the cell grid")
+            if not math.isfinite((hi - lo) / p.cell_size):
+                raise _fail(f"box.upper[{a}]", hi, f"the cell grid along {axis} overflows: box.upper[{a}] - box.lower[{a}] = {hi - lo} m over particles.cell_size = {p.cell_size} m is not a finite number of cells")
+            if math.floor((hi - lo) / p.cell_size + 1e-9) < 1:  # same rounding as generate.grid_centres
+                raise _fail("particles.cell_size", p.cell_size, f"the cell grid needs at least one cell along {axis}, but box.upper[{a}] - box.lower[{a}] = {hi - lo} m")
+    else:
+        _check_explicit(p.explicit, b)
+    if st.sample_interval > st.window:
+        raise _fail("settle.sample_interval", st.sample_interval, f"it must be <= settle.window = {st.window}")
+    for j, t in enumerate(st.snapshot_times):
+        if t > st.max_time:
+            raise _fail(f"settle.snapshot_times[{j}]", t, f"snapshot times must be <= settle.max_time = {st.max_time}")
+    if co.sample_interval > co.duration:
+        raise _fail("compact.sample_interval", co.sample_interval, f"it must be <= compact.duration = {co.duration}")
+
+
+def _check_explicit(ex: Explicit, box: Box) -> None:
+    """No particle pair overlapping, and no particle penetrating a wall, by more than
+    overlap_tolerance * (smaller) radius. O(N log N) via a k-d tree."""
+    # imported here: scipy.spatial adds to every job's start-up, and only scenes with
+    # explicit particles need it
+    from scipy.spatial import cKDTree
+    pos, r, tol = ex.position, ex.radius, ex.overlap_tolerance
+    pairs = cKDTree(pos).query_pairs(2 * r.max(), output_type="ndarray")
+    if len(pairs):
+        i, j = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))].T
+        overlap = r[i] + r[j] - np.linalg.norm(pos[i] - pos[j], axis=1)
+        allowed = tol * np.minimum(r[i], r[j])
+        bad = np.flatnonzero(overlap > allowed)
+        if bad.size:
+            q = bad[0]
+            raise _fail(
+                f"particles.explicit.position[{i[q]}]", pos[i[q]],
+                f"particles {i[q]} and {j[q]} overlap by {overlap[q]:.6g} m, more than "
+                f"overlap_tolerance * smaller radius = {tol:g} * {min(r[i[q]], r[j[q]]):g} m = {allowed[q]:.6g} m",
+            )
+    for wall in box.walls:
+        a, plane = "xyz".index(wall[0]), box.bound(wall)
+        gap = pos[:, a] - plane if wall.endswith("min") else plane - pos[:, a]
+        depth = r - gap
+        bad = np.flatnonzero(depth > tol * r)
+        if bad.size:
+            q = bad[0]
+            raise _fail(
+                f"particles.explicit.position[{q}]", pos[q],
+                f"particle {q} (radius {r[q]:g} m) penetrates wall '{wall}' at {wall[0]} = {plane} by {depth[q]:.6g} m, "
+                f"more than overlap_tolerance * radius = {tol * r[q]:.6g} m",
+            )
+
+
+# ------------------------------------------------------------------- mappings
+
+
+def _jsonable(value: Any) -> Any:
+    if is_dataclass(value):
+        return {f.name: _jsonable(getattr(value, f.name)) for f in fields(value)}
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (tuple, list)):
+        return [_jsonable(v) for v in value]
+    return value

@@ -1,0 +1,73 @@
+"""The stages that analyse, as file-to-file steps: representative spheres, the stress field,
+sweep summaries, the paper's values and its comparison table. None of them imports the
+engine or numba (a test reads the imports), so their jobs start quickly."""
+
+import os
+
+import numpy as np
+import yaml
+
+from ..analysis import field, spheres, stress, sweeps, tables
+from ..io import datasets
+
+
+def _load_state(path, stage):
+    ds = datasets.open_dataset(path, stage)
+    return datasets.state_from_dataset(ds), ds.attrs["dataset_id"]
+
+
+def run_spheres(state_file, out, spacing, radius):
+    """Write ``spheres.nc``: representative spheres of ``radius`` (m) on a lattice of
+    ``spacing`` (m) through the final state of ``state_file`` (settled or compaction)."""
+    state, pid = _load_state(state_file, ("settle", "compact"))
+    axes, index, centres, measured = spheres.lattice(state, spacing, radius)
+    lower, upper = stress.box_bounds(state)
+    return datasets.write(datasets.spheres_dataset(axes, index, centres, radius, measured,
+                                                   lower, upper),
+                          out, "spheres", {"spacing": spacing, "radius": radius}, (pid,),
+                          title="representative spheres")
+
+
+def run_field(spheres_file, out, spacing):
+    """Write ``field.nc``: the sphere stresses interpolated by 3-D cubic splines onto a grid
+    of about ``spacing`` (m) from wall to wall, with principal stresses and directions."""
+    ds = datasets.open_dataset(spheres_file, "spheres")
+    axes = [ds[f"lattice_{a}"].values for a in "xyz"]
+    lattice = np.zeros(tuple(len(a) for a in axes) + (3, 3))
+    ix = ds["lattice_index"].values
+    lattice[ix[:, 0], ix[:, 1], ix[:, 2]] = ds["stress"].values
+    grid = field.grid_for_box(ds["box_lower"].values, ds["box_upper"].values, spacing)
+    out_ds = datasets.field_dataset(field.stress_field(*axes, lattice, *grid))
+    return datasets.write(out_ds, out, "field", {"spacing": spacing},
+                          (ds.attrs["dataset_id"],), title="stress field by cubic splines")
+
+
+def run_sweep_summary(compaction_files, out, friction, count, seed):
+    """Write a sweep's ``summary.nc`` from its cases' compaction files (same order as the
+    coordinates ``friction``, ``count``, ``seed``)."""
+    loaded = [datasets.open_dataset(f, "compact") for f in compaction_files]
+    ds = datasets.sweep_summary_dataset(sweeps.summarise(loaded), friction, count, seed)
+    return datasets.write(ds, out, "sweep-summary",
+                          {"friction": list(friction), "count": list(count), "seed": list(seed)},
+                          [d.attrs["dataset_id"] for d in loaded], title="sweep summary")
+
+
+def run_paper_reference(values_yaml, out):
+    """Write ``paper_reference.nc``: the values the paper reports, from its YAML transcription."""
+    with open(values_yaml, encoding="utf-8") as fh:
+        values = yaml.safe_load(fh)
+    return datasets.write(datasets.paper_reference_dataset(values), out, "paper-reference",
+                          {"file": os.path.basename(values_yaml), "values": values},
+                          title="values reported by Balevicius & Markauskas (2007)")
+
+
+def run_stress_table(scenes, reference_file, out_csv, out_md):
+    """Write the paper's comparison table (csv and Markdown); ``scenes`` maps a scene name to
+    ``(compaction file, reference case)``."""
+    ref = datasets.open_dataset(reference_file, "paper-reference")
+    table = tables.stress_table({name: (datasets.open_dataset(f, "compact"), case)
+                                 for name, (f, case) in scenes.items()}, ref)
+    with datasets.atomic_path(out_csv) as tmp:
+        table.to_csv(tmp, index=False, float_format="%.6g")
+    with datasets.atomic_path(out_md) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        fh.write(tables.markdown(table))

@@ -1,0 +1,97 @@
+"""What a workflow job asks a cluster scheduler for (workflow/profiles/slurm): threads, memory
+(MB) and wall time (minutes), from the scene alone, before anything runs."""
+
+from math import ceil
+
+import numpy as np
+
+from ..model.generate import explicit_particles, sphere_volume
+from ..model.memory import memory_estimate
+from ..model.timestep import choose_dt
+
+THROUGHPUT = {True: 5.0e6, False: 1.3e7}
+"""Particle-steps per second and core of the Gear-5 kernels, frictional (True) and
+frictionless (False): below what benchmarks/throughput.py gives on the paper scene
+(benchmarks/README.md)."""
+BASELINE_MB = 400          # Python, numpy, xarray and the numba kernels of a job
+RUNTIME_SAFETY = 2.0       # slower nodes, denser packings, list rebuilds, output
+STARTUP_S = 120.0          # interpreter start, imports, numba compilation on a cold cache
+RUNTIME_FLOOR_MIN = 10     # no job asks for less (queues start short jobs as soon)
+ANALYSIS_S_PER_PARTICLE = 2.0e-3  # spheres, field, figures (s a particle), with a margin
+SIMULATED_STAGES = ("generate", "settle", "compact")
+
+
+def _representative_particles(scene):
+    """The particles that set the time step of a scene: an explicit scene's own; for a
+    generated one, its smallest (so stiffest) particle at the bottom and the top of the
+    generation column at the largest initial speed, with the density that ``total_mass``
+    gives to radii uniform in their range. Nothing is drawn or allocated, so a scene of any
+    size costs nothing to plan."""
+    p = scene.particles
+    if p.explicit is not None:
+        e = explicit_particles(scene)
+        return e["position"], e["velocity"], e["radius"], e["mass"]
+    rho = scene.material.density
+    r0, r1 = p.radius_min, p.radius_max
+    mean_r3 = r0 ** 3 if r1 <= r0 else (r1 ** 4 - r0 ** 4) / (4.0 * (r1 - r0))
+    if p.total_mass is not None:
+        rho = p.total_mass / (p.count * 4.0 / 3.0 * np.pi * mean_r3)
+    lower, upper = scene.box.lower, scene.box.upper
+    c = p.cell_size
+    nx = max(int(np.floor((upper[0] - lower[0]) / c + 1e-9)), 1)
+    ny = max(int(np.floor((upper[1] - lower[1]) / c + 1e-9)), 1)
+    layers = -(-p.count // (nx * ny))
+    z0 = lower[2] if lower[2] is not None else 0.0
+    position = np.array([[0.0, 0.0, z0 + 0.5 * c], [0.0, 0.0, z0 + (layers - 0.5) * c]])
+    velocity = np.array([[p.max_speed, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    radius = np.array([r0, r1])
+    return position, velocity, radius, rho * sphere_volume(radius)
+
+
+def time_step_estimate(scene):
+    """The time step (s) a scene's run will take: its explicit ``dt``, or the ``auto`` one of
+    :func:`granular.model.timestep.choose_dt` on :func:`_representative_particles` (the engine's
+    to within about 1 %)."""
+    if scene.integrator.dt != "auto":
+        return float(scene.integrator.dt)
+    return choose_dt(scene, *_representative_particles(scene))[0]
+
+
+def simulated_time(scene, stage):
+    """Seconds of simulated time a stage may run: ``settle.max_time`` (an upper bound: it
+    stops once settled), ``compact.duration``; 0 for generate."""
+    return {"generate": 0.0, "settle": scene.settle.max_time,
+            "compact": scene.compact.duration}.get(stage, 0.0)
+
+
+def job_resources(scene, stage, attempt=1):
+    """What a workflow job of ``stage`` on ``scene`` asks a cluster for:
+    ``{"threads", "mem_mb", "runtime"}`` (threads, MB, minutes).
+
+    - threads: 1, the serial kernels (whose runs are bit for bit a local run's, on CPUs with
+      FMA: :data:`granular.engine.contact.FMA`). A job given more (``--set-threads settle=8``)
+      keeps the one-core runtime: an over-estimate.
+    - mem_mb: :func:`memory_estimate` of the scene plus :data:`BASELINE_MB`, twice the
+      estimate for the analysis and figure stages (they hold the state and its contacts
+      as datasets), rounded up to 100 MB; 1.5 times more for each retry (a job killed for
+      memory gets more).
+    - runtime: steps (simulated time / :func:`time_step_estimate`) times particles over
+      :data:`THROUGHPUT`, times :data:`RUNTIME_SAFETY`, plus :data:`STARTUP_S`; analysis
+      stages :data:`ANALYSIS_S_PER_PARTICLE` a particle; at least
+      :data:`RUNTIME_FLOOR_MIN`; ``attempt`` times that on a retry (a job killed at its
+      time limit resumes from its checkpoint and gets longer to finish).
+    """
+    n = scene.n_particles
+    frictional = bool(scene.frictional)
+    need = memory_estimate(n, frictional, len(scene.box.walls) + 1)
+    if stage in SIMULATED_STAGES:
+        steps = simulated_time(scene, stage) / time_step_estimate(scene)
+        seconds = STARTUP_S + RUNTIME_SAFETY * steps * n / THROUGHPUT[frictional]
+    else:
+        need *= 2
+        seconds = STARTUP_S + ANALYSIS_S_PER_PARTICLE * n
+    attempt = max(int(attempt), 1)
+    mem_mb = (BASELINE_MB + need / 2 ** 20) * 1.5 ** (attempt - 1)
+    runtime = max(RUNTIME_FLOOR_MIN, ceil(seconds / 60.0))
+    return {"threads": 1, "mem_mb": ceil(mem_mb / 100.0) * 100,
+            "runtime": runtime * attempt}

@@ -1,0 +1,133 @@
+"""The stages that simulate, as file-to-file steps: generate, settle, compact and a sampled
+trajectory (the command line and the workflow's rule scripts call these).
+
+Each stage reads its parent dataset (if any), runs the engine, and writes its own dataset
+atomically with provenance (:mod:`granular.io.datasets`). A stage that fails writes no
+output; when a run was stopped by the guard or ran out of time, its last good state goes to
+``<out stem>.lastgood.nc`` beside the output, for inspection. Settle and compact checkpoint
+themselves (:mod:`granular.pipeline.checkpoint`) and resume after a kill.
+"""
+
+import os
+
+from ..engine import runs
+from ..engine.engine import Engine, SimulationError
+from ..engine.parallel import set_threads, threads
+from ..io import datasets
+from ..model import generate
+from .checkpoint import Checkpoint
+from .params import parameters
+
+__all__ = ["set_threads", "run_generate", "run_settle", "run_compact", "run_trajectory"]
+
+
+def _threads_noted(ds):
+    """``ds`` with the kernels' thread count as the attribute ``kernel_threads``: runs on
+    different counts differ by the order of floating-point summation
+    (:mod:`granular.engine.parallel`)."""
+    return ds.assign_attrs(kernel_threads=threads())
+
+
+def _lastgood_path(out):
+    stem, _ = os.path.splitext(os.fspath(out))
+    return stem + ".lastgood.nc"
+
+
+def _keep_last_good(err, scene, stage, out, parents):
+    if err.last_good is not None and "contact_first" in err.last_good:
+        path = _lastgood_path(out)
+        datasets.write(datasets.state_dataset(err.last_good), path, stage + "-failed",
+                       parameters(scene, stage), parents,
+                       title=f"granular {stage}: last good state of a failed run")
+        return path
+    return None
+
+
+def _load_state(path, stage):
+    ds = datasets.open_dataset(path, stage)
+    return datasets.state_from_dataset(ds), ds.attrs["dataset_id"]
+
+
+def guarded(scene, stage, out, parents, fn):
+    """``fn()``, keeping the last good state of a run that fails (``<out stem>.lastgood.nc``,
+    named in the error) and writing nothing else."""
+    try:
+        return fn()
+    except SimulationError as err:
+        kept = _keep_last_good(err, scene, stage, out, parents)
+        if kept:
+            raise type(err)(f"{err} Last good state written to {kept}.", err.last_good,
+                            err.failure) from None
+        raise
+
+
+def checkpoint_for(scene, stage, out, parents):
+    """The checkpoint of a stage writing ``out``: ``<out>.checkpoint.npz``, keyed by the
+    stage's dataset id (its parameters and parents), every ``checkpoint.interval``."""
+    return Checkpoint(os.fspath(out) + ".checkpoint.npz",
+                      datasets.dataset_id(stage, parameters(scene, stage), parents),
+                      scene.checkpoint.interval)
+
+
+def _checkpointed(scene, stage, out, parents, fn, write):
+    """Run ``fn(checkpoint)`` and ``write(result)``; the checkpoint is removed once the
+    output is written or the run has failed for good, and kept when the process is killed
+    or interrupted (Ctrl-C), for the rerun to resume from."""
+    ckpt = checkpoint_for(scene, stage, out, parents)
+    try:
+        result = guarded(scene, stage, out, parents, lambda: fn(ckpt))
+    except SimulationError:
+        ckpt.remove()
+        raise
+    did = write(result)
+    ckpt.remove()
+    return did
+
+
+def run_generate(scene, out):
+    """Write ``initial.nc``: the generated (or explicit) particles and their contacts."""
+    eng = Engine(scene, generate.particles(scene))
+    return datasets.write(datasets.state_dataset(eng.full_state()), out, "generate",
+                          parameters(scene, "generate"), title=f"{scene.name}: initial state")
+
+
+def run_settle(scene, out, initial=None, progress_every=5.0):
+    """Write ``settled.nc`` from ``initial`` (a state file) or from freshly generated
+    particles, resuming from ``<out>.checkpoint.npz`` when a killed run left one."""
+    parents, particles = (), None
+    if initial is not None:
+        particles, pid = _load_state(initial, ("generate",))
+        parents = (pid,)
+    return _checkpointed(
+        scene, "settle", out, parents,
+        lambda ck: runs.settle(scene, particles, progress_every, ck),
+        lambda result: datasets.write(_threads_noted(datasets.settle_dataset(result)), out,
+                                      "settle", parameters(scene, "settle"), parents,
+                                      title=f"{scene.name}: settled state"))
+
+
+def run_compact(scene, settled, out, progress_every=5.0):
+    """Write ``compaction.nc`` from a settled state file."""
+    state, pid = _load_state(settled, ("settle",))
+    return _checkpointed(
+        scene, "compact", out, (pid,),
+        lambda ck: runs.compact(scene, state, progress_every, ck),
+        lambda result: datasets.write(_threads_noted(datasets.compaction_dataset(result)), out,
+                                      "compact", parameters(scene, "compact"), (pid,),
+                                      title=f"{scene.name}: compaction by the moving wall"))
+
+
+def run_trajectory(scene, out, duration, interval, initial=None, progress_every=5.0):
+    """Write a trajectory file: the full state every ``interval`` (s) for ``duration`` (s)."""
+    parents, particles = (), generate.particles(scene)
+    if initial is not None:
+        particles, pid = _load_state(initial, ("generate", "settle", "compact"))
+        parents = (pid,)
+    frames, dt = guarded(scene, "trajectory", out, parents,
+                         lambda: runs.trajectory(scene, particles, duration, interval,
+                                                 progress_every))
+    ds = datasets.trajectory_dataset(frames)
+    ds["dt"] = ((), dt, {"units": "s", "long_name": "time step"})
+    return datasets.write(_threads_noted(ds), out, "trajectory",
+                          parameters(scene, "trajectory", duration=duration, interval=interval),
+                          parents, title=f"{scene.name}: trajectory")

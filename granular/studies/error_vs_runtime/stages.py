@@ -1,0 +1,53 @@
+"""The study's file-to-file steps, as the workflow runs them: the analytic rows, the
+compaction rows and the summary with its figure and table."""
+
+from ...io import datasets
+from ...pipeline.params import parameters
+from ...plots.studies import error_vs_runtime
+from .cases import FRACTIONS, PHASES, SCHEMES, CASES, analytic_rows
+from .compaction import COMPACTION_FRACTIONS, REFERENCE_FRACTION, compaction_rows
+from .report import markdown
+from .summary import TARGET, compaction_dataset, rows_dataset, summarise
+
+
+def run_analytic(out, repeat=3, fractions=FRACTIONS):
+    """Write the analytic cases' rows (``analytic.nc``)."""
+    rows = analytic_rows(fractions=fractions, repeat=repeat)
+    return datasets.write(rows_dataset(rows), out, "study-analytic",
+                          {"cases": list(CASES), "schemes": list(SCHEMES),
+                           "fractions": list(fractions), "phases": PHASES, "repeat": repeat},
+                          title="error against run time: analytic cases")
+
+
+def run_compaction(scenes, out, duration=0.2, fractions=COMPACTION_FRACTIONS,
+                   reference_fraction=REFERENCE_FRACTION):
+    """Write the compaction study's rows (``compaction_dt.nc``); ``scenes`` maps a case name
+    (e.g. ``compaction_mu0``) to ``(scene, settled state file)``."""
+    rows, between, parents, params = [], {}, [], {}
+    for name, (scene, settled) in scenes.items():
+        ds = datasets.open_dataset(settled, "settle")
+        parents.append(ds.attrs["dataset_id"])
+        r, b = compaction_rows(scene, datasets.state_from_dataset(ds), name,
+                               fractions=fractions, duration=duration,
+                               reference_fraction=reference_fraction)
+        rows += r
+        between[name] = b
+        params[name] = parameters(scene, "compact")
+    return datasets.write(compaction_dataset(rows, between), out, "study-compaction",
+                          {"scenes": params, "duration": duration, "fractions": list(fractions),
+                           "reference_fraction": reference_fraction}, parents,
+                          title="error against run time: the paper's compaction stage")
+
+
+def run_summary(inputs, out_nc, out_png, out_md, target=TARGET):
+    """Write ``error_vs_runtime.nc`` (rows, fits, recommendation) from the row datasets
+    ``inputs``, then its figure and table, drawn from the written file."""
+    loaded = [datasets.open_dataset(f, ("study-analytic", "study-compaction")) for f in inputs]
+    summary = summarise(loaded, target)
+    datasets.write(summary, out_nc, "study-error-vs-runtime", {"target": target},
+                   [d.attrs["dataset_id"] for d in loaded], title="error against run time")
+    written = datasets.open_dataset(out_nc, "study-error-vs-runtime")
+    error_vs_runtime(written, out_png)
+    with datasets.atomic_path(out_md) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        fh.write(markdown(written))
+    return written

@@ -1,0 +1,44 @@
+"""The suite's file-to-file steps, as the workflow runs them."""
+
+import os
+
+import xarray as xr
+
+from ...io import datasets
+from .cases import FACTOR, cases, deep_column_case
+from .report import markdown, suite_dataset
+from .runs import run_case
+
+
+def run_suite(out, duration=0.5, factor=FACTOR, names=None):
+    """Write the suite's records (``stability_cases.nc``)."""
+    selected = [c for c in cases(duration) if names is None or c.name in names]
+    records = [run_case(c, os.path.dirname(os.path.abspath(out)), factor) for c in selected]
+    return datasets.write(suite_dataset(records, factor), out, "study-stability",
+                          {"duration": duration, "factor": factor,
+                           "cases": [c.name for c in selected]},
+                          title="stability suite: the cases")
+
+
+def run_column(out, count=20000, duration=1.0, factor=FACTOR):
+    """Write the deep column's record (``deep_column.nc``)."""
+    c = deep_column_case(count, duration)
+    rec = run_case(c, os.path.dirname(os.path.abspath(out)), factor)
+    return datasets.write(suite_dataset([rec], factor), out, "study-stability",
+                          {"count": count, "duration": duration, "factor": factor},
+                          title="stability suite: the deep column")
+
+
+def run_table(inputs, out_nc, out_md):
+    """Write ``stability.nc`` (every case of ``inputs``) and its table ``stability.md``."""
+    loaded = [datasets.open_dataset(f, "study-stability") for f in inputs]
+    merged = xr.concat(loaded, dim="case")
+    for v in merged.variables.values():
+        v.encoding = {}
+    merged.attrs = {"too_large_factor": loaded[0].attrs.get("too_large_factor", FACTOR)}
+    datasets.write(merged, out_nc, "study-stability-table", {},
+                   [d.attrs["dataset_id"] for d in loaded], title="stability suite")
+    written = datasets.open_dataset(out_nc, "study-stability-table")
+    with datasets.atomic_path(out_md) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        fh.write(markdown(written))
+    return written

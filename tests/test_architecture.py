@@ -1,0 +1,157 @@
+"""The package's shape: imports run one way between the layers, no module imports itself back
+through others, and the analysis and figure stages never load the engine or numba
+(docs/architecture.md, "Layers and the import rule")."""
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "granular"
+
+ALLOWED = {
+    "model": set(),
+    "analysis": {"model"},
+    "engine": {"model", "analysis"},
+    "io": {"model", "analysis"},
+    "plots": {"model", "analysis", "io"},
+    "pipeline": {"model", "analysis", "engine", "io", "plots"},
+    "studies": {"model", "analysis", "engine", "io", "plots", "pipeline"},
+    "cli": {"model", "analysis", "engine", "io", "plots", "pipeline", "studies"},
+}
+"""Layer -> the layers it may import (its own always, and the top package for its version)."""
+
+NUMBA_FREE = ("analysis", "io", "plots", "model", "pipeline.analysis", "pipeline.figures",
+              "pipeline.params", "pipeline.plan", "pipeline.resources", "pipeline.logs")
+"""Modules (or whole layers) that must not reach the engine or numba, however indirectly."""
+
+
+def _module_name(path):
+    rel = path.relative_to(PACKAGE.parent).with_suffix("")
+    parts = list(rel.parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _modules():
+    return {_module_name(p): p for p in PACKAGE.rglob("*.py")}
+
+
+def _imports(name, path, modules):
+    """The package modules ``name`` imports (at any depth of its code), and whether it
+    imports numba itself."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found, numba = set(), False
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                numba |= a.name.split(".")[0] == "numba"
+                if a.name.split(".")[0] == "granular":
+                    found.add(a.name)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[:len(base) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+                numba |= target.split(".")[0] == "numba"
+                if target.split(".")[0] != "granular":
+                    continue
+            found.add(target)
+            for a in node.names:               # `from . import x` names modules too
+                if f"{target}.{a.name}" in modules:
+                    found.add(f"{target}.{a.name}")
+    return {m for m in found if m in modules and m != name}, numba
+
+
+@pytest.fixture(scope="module")
+def graph():
+    modules = _modules()
+    edges, numba = {}, {}
+    for name, path in modules.items():
+        edges[name], numba[name] = _imports(name, path, modules)
+    return edges, numba
+
+
+def _layer(module):
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else "__init__"
+
+
+def test_every_module_belongs_to_a_layer(graph):
+    edges, _ = graph
+    assert {_layer(m) for m in edges} == set(ALLOWED) | {"__init__"}
+
+
+def test_imports_run_one_way_between_layers(graph):
+    edges, _ = graph
+    wrong = sorted(f"{a} imports {b}" for a, targets in edges.items() for b in targets
+                   if _layer(a) != _layer(b) and _layer(b) != "__init__"
+                   and _layer(b) not in ALLOWED.get(_layer(a), set()))
+    assert not wrong, wrong
+
+
+def test_the_top_package_imports_nothing_of_its_own(graph):
+    edges, _ = graph
+    assert edges["granular"] == set()
+
+
+def test_no_import_cycle(graph):
+    edges, _ = graph
+    state, cycles = {}, []
+
+    def visit(m, stack):
+        state[m] = "open"
+        for n in sorted(edges[m]):
+            if state.get(n) == "open":
+                cycles.append(stack[stack.index(n):] + [n])
+            elif n not in state:
+                visit(n, stack + [n])
+        state[m] = "done"
+
+    for m in sorted(edges):
+        if m not in state:
+            visit(m, [m])
+    # a package's __init__ importing its own modules is not a cycle of two modules
+    cycles = [c for c in cycles if not all(x == c[0] or x.startswith(c[0] + ".") for x in c)]
+    assert not cycles, cycles
+
+
+def test_only_the_engine_imports_numba(graph):
+    _, numba = graph
+    assert {_layer(m) for m, uses in numba.items() if uses} == {"engine"}
+
+
+def test_analysis_and_figure_code_never_reaches_the_engine(graph):
+    edges, numba = graph
+
+    def reach(m, seen):
+        for n in edges[m]:
+            if n not in seen:
+                seen.add(n)
+                reach(n, seen)
+        return seen
+
+    for m in edges:
+        if any(m == f"granular.{x}" or m.startswith(f"granular.{x}.") for x in NUMBA_FREE):
+            bad = sorted(n for n in reach(m, set()) if _layer(n) == "engine" or numba[n])
+            assert not bad, f"{m} reaches {bad}"
+
+
+def test_an_analysis_or_figure_job_loads_no_numba():
+    """What a rule script of the analysis and figure stages imports, in a fresh interpreter:
+    numba and the engine stay out of the process."""
+    code = ("import sys\n"
+            "import granular.pipeline.analysis, granular.pipeline.figures, granular.pipeline.logs\n"
+            "import granular.io.paraview, granular.io.catalog\n"
+            "bad = sorted(m for m in sys.modules if m.split('.')[0] == 'numba'\n"
+            "             or m.startswith('granular.engine'))\n"
+            "print(bad)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]", out

@@ -1,0 +1,286 @@
+"""Cluster support: the jobs' resource requests, and the workflow through a real SLURM cluster.
+
+The integration test starts a single-node SLURM cluster on this machine (tests/workflow/slurm_cluster.py:
+munged, slurmctld and slurmd in a temporary folder, run as root), runs part of the smoke
+config (both scenes up to compaction and one figure) with workflow/profiles/slurm, and checks
+that every rule ran as a SLURM job, that a job killed on the cluster is resubmitted and resumes
+from its checkpoint, and that the data equal a local run's. Where SLURM, munge or the executor
+plugin is missing, or the daemons do not start, it is skipped with the reason.
+"""
+
+import math
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+import xarray as xr
+import yaml
+
+from granular.engine.engine import Engine
+from granular.model import generate
+from granular.model.memory import memory_estimate
+from granular.pipeline import checkpoint, resources, simulation
+from granular.pipeline.params import parameters, scene_from_params
+from granular.pipeline.plan import plan
+from granular.model.scene import Scene
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from slurm_cluster import SlurmCluster, Unavailable  # noqa: E402
+from test_workflow import copy_workflow
+
+TARGETS = ("results/smoke/smoke_mu0/compaction.nc", "results/smoke/smoke_mu0.3/compaction.nc",
+           "results/smoke/smoke_mu0.3/figures/fig4-7_reactions.png")
+EXPECTED_JOBS = {"generate": 2, "settle": 2, "compact": 2, "figure": 1}
+KILLED = ("settle", "smoke_mu0")     # the job the test kills on the cluster, once
+
+
+# ----------------------------------------------------------------- resource requests
+
+
+def _scene(**sections):
+    return Scene.from_mapping(sections)
+
+
+def test_bigger_scene_asks_for_more_time_and_memory():
+    """Runtime and memory grow with the particle count, friction and the simulated time;
+    the runtime follows steps x particles / throughput."""
+    small, big = _scene(particles={"count": 20_000}), _scene(particles={"count": 200_000})
+    a, b = resources.job_resources(small, "settle"), resources.job_resources(big, "settle")
+    assert b["runtime"] > a["runtime"] and b["mem_mb"] > a["mem_mb"]
+    fric = resources.job_resources(_scene(particles={"count": 200_000},
+                                          contact={"friction": 0.3}), "settle")
+    assert fric["runtime"] > b["runtime"] and fric["mem_mb"] > b["mem_mb"]
+    longer = resources.job_resources(_scene(particles={"count": 200_000},
+                                            settle={"max_time": 60.0}), "settle")
+    assert longer["runtime"] > b["runtime"]
+    assert resources.job_resources(big, "compact")["runtime"] < b["runtime"]   # 1 s vs 30 s
+    # the model itself: safety x steps x N / throughput + start-up, in minutes
+    dt = resources.time_step_estimate(big)
+    seconds = (resources.STARTUP_S + resources.RUNTIME_SAFETY * 30.0 / dt * 200_000
+               / resources.THROUGHPUT[False])
+    assert b["runtime"] == max(resources.RUNTIME_FLOOR_MIN, math.ceil(seconds / 60))
+    mem = resources.BASELINE_MB + memory_estimate(200_000, False, 6) / 2 ** 20
+    assert mem <= b["mem_mb"] < mem + 100
+    assert {r["threads"] for r in (a, b, fric)} == {1}          # the kernels are serial
+
+
+def test_tiny_scene_gets_the_floor():
+    """A smoke-sized scene asks for the floor of runtime and about the Python baseline."""
+    tiny = _scene(particles={"count": 24, "total_mass": None}, box={"upper": [0.3, 0.2, None]},
+                  settle={"max_time": 10.0})
+    for stage in ("generate", "settle", "compact", "figures"):
+        r = resources.job_resources(tiny, stage)
+        assert r["runtime"] == resources.RUNTIME_FLOOR_MIN, stage
+        assert resources.BASELINE_MB <= r["mem_mb"] <= resources.BASELINE_MB + 100, stage
+
+
+def test_retries_ask_for_more():
+    """Attempt k asks for k times the runtime and 1.5^(k-1) times the memory."""
+    sc = _scene(particles={"count": 100_000}, contact={"friction": 0.3})
+    one, three = (resources.job_resources(sc, "settle", attempt=k) for k in (1, 3))
+    assert three["runtime"] == 3 * one["runtime"]
+    assert three["mem_mb"] >= 2.25 * one["mem_mb"] - 100
+
+
+def test_time_step_estimate_matches_the_engine():
+    """The representative-particle time step is the engine's to within 1 %, generated or
+    explicit scenes alike, and an explicit dt is taken as given."""
+    for sc in (_scene(), _scene(particles={"count": 8000, "radius_min": 0.019,
+                                           "radius_max": 0.022})):
+        engine_dt = Engine(sc, generate.particles(sc)).dt
+        assert resources.time_step_estimate(sc) == pytest.approx(engine_dt, rel=0.01)
+    assert resources.time_step_estimate(_scene(integrator={"dt": 5e-5})) == 5e-5
+
+
+def test_workflow_jobs_carry_the_scene_resources(tmp_path):
+    """A dry run with the SLURM profile lists each simulation job with its scene's threads,
+    mem_mb and runtime: those of granular.pipeline.resources.job_resources for that scene (with the
+    default time step the sweep's settles all fit the runtime floor)."""
+    pytest.importorskip("snakemake_executor_plugin_slurm",
+                        reason="snakemake-executor-plugin-slurm not installed")
+    wd = copy_workflow(tmp_path)
+    proc = _snakemake(wd, "-n", "--workflow-profile", "workflow/profiles/slurm",
+                      "--executor", "dryrun")
+    out = proc.stdout
+    jobs = re.findall(r"rule (\w+):\n(?:    .*\n)*?    output: (\S+)\n(?:    .*\n)*?"
+                      r"    resources: (.*)\n", out)
+    settle = {path: res for rule, path, res in jobs if rule == "settle"}
+    runtime = {p: int(re.search(r"runtime=(\d+)", r).group(1)) for p, r in settle.items()}
+    mem = {p: int(re.search(r"mem_mb=(\d+)", r).group(1)) for p, r in settle.items()}
+    from snakemake.utils import update_config, validate
+    config = {}
+    update_config(config, yaml.safe_load((wd / "config/config.yaml").read_text()))
+    validate(config, str(wd / "workflow/schemas/config.schema.yaml"))
+    scenes = plan(config).scenes
+    for key in ("sweeps/default/mu0.3_N1980_s1", "sweeps/default/mu0.3_N8000_s1", "paper_mu0"):
+        want = resources.job_resources(scenes[key], "settle")
+        path = f"results/{key}/settled.nc"
+        assert (runtime[path], mem[path]) == (want["runtime"], want["mem_mb"]), key
+    small, large = (f"results/sweeps/default/mu0.3_N{n}_s1/settled.nc" for n in (1980, 8000))
+    assert runtime[small] == resources.RUNTIME_FLOOR_MIN <= runtime[large]
+    assert mem[large] >= mem[small]
+
+
+# ----------------------------------------------------------------- the SLURM cluster
+
+
+def _snakemake(cwd, *args, env=None, timeout=600):
+    proc = subprocess.run([sys.executable, "-m", "snakemake", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+    if proc.returncode != 0:
+        raise AssertionError(f"snakemake {' '.join(args)} failed:\n{proc.stdout}\n{proc.stderr}")
+    return proc
+
+
+@pytest.fixture(scope="module")
+def cluster(request):
+    """A running single-node SLURM cluster, stopped (daemons killed by PID) at the end."""
+    try:
+        import snakemake_executor_plugin_slurm  # noqa: F401
+    except ImportError as exc:
+        pytest.skip(f"snakemake-executor-plugin-slurm not installed ({exc}): "
+                    "pip install -e '.[test]'")
+    # a short folder: the munge socket's path must fit a Unix socket address
+    root = Path(tempfile.mkdtemp(prefix="slurm", dir="/tmp"))
+    c = SlurmCluster(root)
+    request.addfinalizer(lambda: (c.stop(), shutil.rmtree(root, ignore_errors=True)))
+    try:
+        c.start()
+    except Unavailable as exc:
+        pytest.skip(f"no SLURM test cluster on this machine: {exc}")
+    return c
+
+
+def _workflow_scene(wd, key, stage):
+    """The scene a rule of ``stage`` runs for scene ``key`` with the smoke config."""
+    from snakemake.utils import update_config, validate
+    config = {}
+    for f in ("config/config.yaml", "config/smoke.yaml"):
+        update_config(config, yaml.safe_load((wd / f).read_text()))
+    validate(config, str(wd / "workflow/schemas/config.schema.yaml"))
+    sc = plan(config).scenes[key]
+    return scene_from_params(parameters(sc, stage), sc.name)
+
+
+class _Killed(Exception):
+    pass
+
+
+def _leave_checkpoint(monkeypatch, scene, initial, out):
+    """Run the settling of ``scene`` from ``initial`` until its first checkpoint is written
+    to ``<out>.checkpoint.npz``, then stop it as a kill would: no output, checkpoint kept."""
+    real = checkpoint.Checkpoint.save
+
+    def save(self, snapshot, stage, time):
+        real(self, snapshot, stage, time)
+        raise _Killed
+    with monkeypatch.context() as m:
+        m.setattr(checkpoint.Checkpoint, "save", save)
+        with pytest.raises(_Killed):
+            simulation.run_settle(scene, out, initial=initial)
+    assert Path(f"{out}.checkpoint.npz").exists() and not Path(out).exists()
+
+
+def _slurm_jobs(wd):
+    """``{job id: (rule, wildcards)}`` from the executor's log folder
+    (.snakemake/slurm_logs/rule_<rule>/<wildcards>/<job id>.log)."""
+    jobs = {}
+    for log in (wd / ".snakemake" / "slurm_logs").glob("rule_*/*/*.log"):
+        jobs[log.stem] = (log.parent.parent.name[len("rule_"):], log.parent.name)
+    return jobs
+
+
+def test_workflow_on_slurm_matches_a_local_run(cluster, tmp_path, monkeypatch):
+    """The smoke scenes up to compaction and one figure, through the SLURM executor with the
+    workflow's profile: every rule runs as a SLURM job that completes; the settling of one
+    scene, left with a checkpoint as by an earlier killed attempt, is killed on the cluster
+    once more (scancel) and resubmitted by Snakemake's retries with twice the runtime, and
+    resumes from its checkpoint; the netCDF data equal a local run's."""
+    local, slurm = copy_workflow(tmp_path / "local"), copy_workflow(tmp_path / "slurm")
+    config = ("--configfile", "config/smoke.yaml")
+
+    t0 = time.time()
+    _snakemake(local, *TARGETS, "-c", "2", *config)
+    local_wall = time.time() - t0
+
+    # an earlier attempt killed after its first checkpoint (generate's output is bit for bit
+    # the same in both runs, so the local initial state stands for the cluster's)
+    rule, key = KILLED
+    initial = local / f"results/smoke/{key}/initial.nc"
+    out = slurm / f"results/smoke/{key}/settled.nc"
+    out.parent.mkdir(parents=True)
+    _leave_checkpoint(monkeypatch, _workflow_scene(slurm, key, rule), initial, out)
+
+    args = [*TARGETS, "--workflow-profile", "workflow/profiles/slurm", *config, "--jobs", "4",
+            # no slurmdbd here: squeue reports job states (MinJobAge = 300 s); poll fast
+            "--slurm-status-command", "squeue", "--slurm-init-seconds-before-status-checks",
+            "1", "--seconds-between-status-checks", "1", "--latency-wait", "5",
+            "--slurm-keep-successful-logs"]
+    t0 = time.time()
+    proc = subprocess.Popen([sys.executable, "-m", "snakemake", *args], cwd=slurm,
+                            env=cluster.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    killed = None
+    try:
+        while proc.poll() is None and time.time() - t0 < 480:
+            if killed is None:
+                for jobid, comment, state in cluster.queue():
+                    if comment == f"rule_{rule}_wildcards_{key}" and state == "RUNNING":
+                        cluster.run("scancel", jobid)
+                        killed = jobid
+            time.sleep(0.2)
+        if proc.poll() is None:
+            proc.kill()
+        output = proc.communicate(timeout=30)[0]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    slurm_wall = time.time() - t0
+    assert proc.returncode == 0, f"SLURM run failed:\n{output}\n{cluster.diagnostics()}"
+    assert killed is not None, f"the {rule} job of {key} was never seen running:\n{output}"
+
+    # every rule ran as a SLURM job, and SLURM completed each but the one killed
+    jobs = _slurm_jobs(slurm)
+    records = {r["JobId"]: r for r in cluster.completed_jobs()}
+    submitted = re.findall(r"submitted with SLURM jobid (\d+)", output)
+    assert sorted(submitted) == sorted(jobs), (submitted, jobs)
+    counts = {}
+    for jobid, (r, _) in jobs.items():
+        counts[r] = counts.get(r, 0) + 1
+    assert counts == {**EXPECTED_JOBS, rule: EXPECTED_JOBS[rule] + 1}, counts
+    assert set(records) == set(jobs), (records.keys(), jobs)
+    states = {j: records[j]["JobState"] for j in jobs}
+    assert states[killed] == "CANCELLED" and jobs[killed] == KILLED
+    assert all(s == "COMPLETED" for j, s in states.items() if j != killed), states
+    retry = [j for j in jobs if jobs[j] == KILLED and j != killed]
+    assert len(retry) == 1 and int(retry[0]) > int(killed)
+    assert int(records[retry[0]]["TimeLimit"]) == 2 * int(records[killed]["TimeLimit"])
+    assert "Trying to restart job" in output
+
+    # the resubmitted settling resumed from the checkpoint, which it removed when done
+    log = (slurm / f"results/smoke/{key}/logs/{rule}.log").read_text()
+    assert "resuming from checkpoint" in log, log
+    assert not Path(f"{out}.checkpoint.npz").exists()
+
+    # the same data as the local run
+    a, b = local / "results", slurm / "results"
+    files = sorted(p.relative_to(a) for p in a.rglob("*.nc"))
+    assert files == sorted(p.relative_to(b) for p in b.rglob("*.nc")) and len(files) == 6
+    for rel in files:
+        with xr.open_dataset(a / rel) as x, xr.open_dataset(b / rel) as y:
+            xr.testing.assert_equal(x, y)        # values, dims, coordinates
+            for name in x.variables:             # variable attributes (globals differ: created)
+                assert x[name].attrs == y[name].attrs, (rel, name)
+            assert x.attrs["dataset_id"] == y.attrs["dataset_id"], rel
+    assert (b / "smoke/smoke_mu0.3/figures/fig4-7_reactions.png").stat().st_size > 0
+
+    summary = ", ".join(f"{j} {jobs[j][0]}[{jobs[j][1]}] {states[j]}"
+                        for j in sorted(jobs, key=int))
+    print(f"\nSLURM jobs: {summary}\nwall time: local {local_wall:.0f} s (-c 2), "
+          f"SLURM {slurm_wall:.0f} s")

@@ -1,0 +1,235 @@
+"""The Snakemake workflow: the smoke run end to end, the DAG, reruns, config errors, reproducibility."""
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import xarray as xr
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+ATTRS = ("Conventions", "title", "granular_version", "dataset_id", "parents", "parameters",
+         "created", "history")
+
+
+def copy_workflow(dest):
+    """A copy of the workflow (Snakefile, workflow/, config/) in ``dest``."""
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copy(ROOT / "Snakefile", dest / "Snakefile")
+    for d in ("workflow", "config"):
+        shutil.copytree(ROOT / d, dest / d, ignore=shutil.ignore_patterns("__pycache__"))
+    return dest
+
+
+def snakemake(cwd, *args, check=True):
+    proc = subprocess.run([sys.executable, "-m", "snakemake", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=600)
+    if check and proc.returncode != 0:
+        raise AssertionError(f"snakemake {' '.join(args)} failed:\n{proc.stdout}\n{proc.stderr}")
+    return proc
+
+
+def job_counts(cwd, *args):
+    """Rule -> job count of a dry run."""
+    out = snakemake(cwd, "-n", *args).stdout
+    table = out[out.index("Job stats:"):]
+    counts = {}
+    for line in table.splitlines()[3:]:
+        m = re.match(r"^(\S+)\s+(\d+)$", line.strip())
+        if not m:
+            break
+        if m.group(1) != "total":
+            counts[m.group(1)] = int(m.group(2))
+    return counts
+
+
+@pytest.fixture(scope="module")
+def smoke_runs(tmp_path_factory):
+    """The smoke config run in full, and its frictional scene alone again in a separate copy
+    of the workflow (for reproducibility; the full second run would only repeat the same)."""
+    a = copy_workflow(tmp_path_factory.mktemp("a"))
+    snakemake(a, "-c", "2", "--configfile", "config/smoke.yaml")
+    b = copy_workflow(tmp_path_factory.mktemp("b"))
+    (b / "config" / "smoke_one.yaml").write_text(
+        yaml.safe_dump({"run": ["smoke_mu0.3"], "run_sweeps": [], "studies": {"enabled": False}}))
+    snakemake(b, "-c", "2", "--configfile", "config/smoke.yaml", "config/smoke_one.yaml")
+    return a, b
+
+
+def smoke_config():
+    with open(ROOT / "config" / "config.yaml") as fh:
+        base = yaml.safe_load(fh)
+    with open(ROOT / "config" / "smoke.yaml") as fh:
+        smoke = yaml.safe_load(fh)
+    return base, smoke
+
+
+def test_smoke_run_produces_every_target_as_contract_datasets(smoke_runs):
+    """Every target of the smoke run exists; every netCDF file has the contract's global
+    attributes, units and long names on every variable, and parents that exist."""
+    wd = smoke_runs[0]
+    res = wd / "results" / "smoke"
+    _, smoke = smoke_config()
+    for scene in smoke["run"]:
+        for f in ("initial.nc", "settled.nc", "compaction.nc", "spheres.nc", "field.nc",
+                  "settled.vtp", "final.vtp", "figures/fig2_settling.png",
+                  "figures/fig3-6_assembly.png", "figures/fig4-7_reactions.png",
+                  "figures/fig5-8_stresses.png", "figures/fig9_sigma33.png",
+                  "figures/fig10_sigma1.png"):
+            assert (res / scene / f).stat().st_size > 0, f"{scene}/{f}"
+    for f in ("stress_vs_N.png", "walls_vs_mu.png", "solid_fraction_vs_mu.png", "summary.nc"):
+        assert (res / "sweeps" / "smoke" / f).stat().st_size > 0
+    for f in ("tables/stress_tensors.csv", "tables/stress_tensors.md", "catalog.csv"):
+        assert (res / f).stat().st_size > 0
+    files = sorted(res.rglob("*.nc"))
+    ids = {}
+    for f in files:
+        with xr.open_dataset(f) as ds:
+            for a in ATTRS:
+                assert a in ds.attrs, (f, a)
+            json.loads(ds.attrs["parameters"])
+            ids[ds.attrs["dataset_id"]] = ds.attrs["parents"].split()
+            for name, v in ds.variables.items():
+                if v.dtype.kind in "USO":      # labels carry no units
+                    continue
+                assert "units" in v.attrs and "long_name" in v.attrs, (f.name, name)
+    for parents in ids.values():
+        assert set(parents) <= set(ids)
+    with xr.open_dataset(res / smoke["run"][1] / "compaction.nc") as ds:
+        assert set(ds["stress_eq1"].dims) == {"time", "i", "j"}
+        assert ds["wall_force"].dims == ("time", "wall", "i")
+        assert list(ds["wall"].values) == ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"]
+    with xr.open_dataset(res / smoke["run"][1] / "field.nc") as ds:
+        assert ds["stress"].dims == ("x", "y", "z", "i", "j")
+        assert ds["principal_direction"].dims == ("x", "y", "z", "i", "principal")
+    catalog = (res / "catalog.csv").read_text().splitlines()
+    assert len(catalog) == len(files) + 1
+
+
+def test_two_smoke_runs_give_identical_data(smoke_runs):
+    """The same config reproduces the same data values bit for bit (attributes aside): every
+    dataset of the second run (the studies' measured run times left out) equals the first
+    run's, ids included."""
+    a, b = (wd / "results" / "smoke" for wd in smoke_runs)
+    files = sorted(p.relative_to(b) for p in b.rglob("*.nc"))
+    assert len([f for f in files if f.parts[0] == "smoke_mu0.3"]) == 5
+    for rel in files:
+        with xr.open_dataset(a / rel) as x, xr.open_dataset(b / rel) as y:
+            xr.testing.assert_equal(x, y)
+            assert x.attrs["dataset_id"] == y.attrs["dataset_id"]
+
+
+def test_rule_threads_reach_the_kernels(smoke_runs, tmp_path):
+    """`--set-threads settle=2 compact=2` runs those rules' kernels on two threads: the
+    datasets record it, and the default run's record one."""
+    wd = copy_workflow(tmp_path)
+    target = "results/smoke/smoke_mu0.3/compaction.nc"
+    snakemake(wd, target, "-c", "2", "--configfile", "config/smoke.yaml",
+              "--set-threads", "settle=2", "compact=2")
+    for name in ("settled.nc", "compaction.nc"):
+        with xr.open_dataset(wd / "results/smoke/smoke_mu0.3" / name) as two, \
+                xr.open_dataset(smoke_runs[0] / "results/smoke/smoke_mu0.3" / name) as one:
+            assert (int(two.attrs["kernel_threads"]), int(one.attrs["kernel_threads"])) == (2, 1)
+
+
+def test_report_collects_the_figures(smoke_runs, tmp_path):
+    """`snakemake --report` builds a self-contained HTML report of the finished smoke run."""
+    wd = smoke_runs[0]
+    out = tmp_path / "report.html"
+    snakemake(wd, "--report", str(out), "--configfile", "config/smoke.yaml")
+    assert "error_vs_runtime.png" in out.read_text(errors="replace")
+    text = out.read_text(errors="replace")
+    assert out.stat().st_size > 100_000
+    for name in ("fig5-8_stresses.png", "fig9_sigma33.png", "stress_tensors.csv"):
+        assert name in text
+
+
+def test_changing_one_compaction_parameter_reruns_only_compaction_and_after(smoke_runs,
+                                                                              tmp_path):
+    """Changing compact.duration of one scene marks its compaction and what depends on it as
+    out of date, and nothing upstream or in the other scene."""
+    wd = smoke_runs[0]
+    _, smoke = smoke_config()
+    scene = smoke["run"][0]
+    smoke["scenes"][scene]["scene"]["compact"]["duration"] = 0.07
+    changed = wd / "config" / "smoke_changed.yaml"
+    changed.write_text(yaml.safe_dump(smoke))
+    out = snakemake(wd, "-n", "--configfile", "config/smoke_changed.yaml").stdout
+    jobs = re.findall(r"rule (\w+):\n(?:    .*\n)*?    output: (\S+)", out)
+    rerun = {(rule, Path(path).parts[-2] if "figures" not in path else Path(path).parts[-3])
+             for rule, path in jobs}
+    rules = {r for r, _ in rerun}
+    assert ("compact", scene) in rerun
+    assert not rules & {"generate", "settle", "spheres", "field"}
+    assert {s for r, s in rerun if r == "compact"} == {scene}
+    assert {s for r, s in rerun if r == "figure"} == {scene}
+    drawn = {Path(path).stem for rule, path in jobs if rule == "figure"}
+    assert drawn == {"fig4-7_reactions", "fig5-8_stresses"}     # the compaction's figures
+
+
+def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
+    """The default config's DAG: one generate/settle/compact per paper scene and sweep case,
+    the analysis and six figures per paper scene, one summary and figure job per sweep."""
+    wd = copy_workflow(tmp_path)
+    base, _ = smoke_config()
+    n_cases = sum(len(s["friction"]) * len(s["count"]) * len(s.get("seeds", [1]))
+                  for k, s in base["sweeps"].items() if k in base["run_sweeps"])
+    n_scenes = len(base["run"])
+    counts = job_counts(wd)
+    figures = yaml.safe_load((ROOT / "workflow" / "data" / "figures.yaml").read_text())
+    expected = {"generate": n_scenes + n_cases, "settle": n_scenes + n_cases,
+                "compact": n_scenes + n_cases, "spheres": n_scenes, "field": n_scenes,
+                "figure": len(figures) * n_scenes, "vtp": n_scenes, "sweep_summary": len(base["run_sweeps"]),
+                "sweep_figures": len(base["run_sweeps"]), "paper_reference": 1,
+                "stress_table": 1, "catalog": 1, "all": 1,
+                "study_analytic": 1, "study_compaction": 1, "study_error_vs_runtime": 1,
+                "study_stability_cases": 1, "study_deep_column": 1, "study_stability": 1}
+    assert counts == expected
+
+
+def test_the_figure_table_names_real_figures_and_inputs():
+    """Every row of workflow/data/figures.yaml draws with a figure function of
+    granular.plots.paper from a dataset a scene makes, with a caption, and the paper's
+    Figs. 2-10 are all there."""
+    from granular.plots import paper
+    figures = yaml.safe_load((ROOT / "workflow" / "data" / "figures.yaml").read_text())
+    for name, row in figures.items():
+        assert set(row) == {"input", "function", "caption"}, name
+        assert callable(getattr(paper, row["function"])), name
+        assert row["input"] in ("initial", "settled", "compaction", "spheres", "field"), name
+        assert len(row["caption"]) > 40, name
+    numbers = {int(n) for name in figures for n in re.findall(r"\d+", name.split("_")[0])}
+    assert numbers == set(range(2, 11))
+
+
+def test_scene_outputs_limit_the_dag(tmp_path):
+    """A scene that wants only its compaction gets no analysis, figure or ParaView jobs."""
+    wd = copy_workflow(tmp_path)
+    cfg = {"scenes": {"only": {"scene": {"contact": {"friction": 0.3}},
+                               "outputs": ["compaction"]}},
+           "run": ["only"], "run_sweeps": [], "studies": {"enabled": False}}
+    (wd / "config" / "only.yaml").write_text(yaml.safe_dump(cfg))
+    counts = job_counts(wd, "--configfile", "config/only.yaml")
+    assert counts == {"generate": 1, "settle": 1, "compact": 1, "catalog": 1, "all": 1}
+
+
+@pytest.mark.parametrize("override, key", [
+    ({"base": {"material": {"youngs_modulu": 1.0e6}}}, "youngs_modulu"),
+    ({"scenes": {"paper_mu0": {"scene": {"contact": {"friction": -0.1}}}}}, "friction"),
+    ({"sweeps": {"default": {"friction": ["a"], "count": [10]}}}, "friction"),
+    ({"analysis": {"spheres": {"radius": "big"}}}, "radius"),
+    ({"run": ["no_such_scene"]}, "run"),
+])
+def test_wrong_config_fails_before_any_job_naming_the_key(tmp_path, override, key):
+    """An unknown key, a wrong type or mu < 0 stops the workflow before any job, and the
+    message names the key."""
+    wd = copy_workflow(tmp_path)
+    (wd / "config" / "bad.yaml").write_text(yaml.safe_dump(override))
+    proc = snakemake(wd, "-c", "1", "--configfile", "config/bad.yaml", check=False)
+    assert proc.returncode != 0
+    assert key in proc.stdout + proc.stderr
+    assert not (wd / "results").exists()
