@@ -40,21 +40,22 @@ def _setup_logging(logfile, quiet):
 
 
 def _run(args):
-    """``granular run``: exit status 1 when the guard or settling's time limit stops it."""
+    """``granular run``: the scene checked first; exit status 1 when the guard or settling's
+    time limit stops the run."""
+    scene = Scene.from_yaml(args.scene)
     from .engine.engine import SimulationError     # the engine (numba) for this command only
     from .pipeline import simulation as stages
     try:
-        _stage(stages, args)
+        _stage(stages, scene, args)
     except SimulationError as err:
         log.error("%s", err)
         return 1
     return 0
 
 
-def _stage(stages, args):
+def _stage(stages, scene, args):
     if args.threads is not None:
         stages.set_threads(args.threads)
-    scene = Scene.from_yaml(args.scene)
     every = args.progress_every
     if args.stage == "generate":
         did = stages.run_generate(scene, args.out)
