@@ -1,8 +1,9 @@
 """Command line: ``granular run SCENE.yaml --stage settle --out settled.nc`` and friends.
 
-Data access: ``granular catalog [--results DIR] [--write]`` lists the datasets under a
-results folder (and writes ``DIR/catalog.csv``); ``granular lineage FILE [--results DIR]``
-prints the chain of datasets a file was made from, with their parameters; ``granular vtp
+Data access: ``granular catalog [--results DIR] [--write] [--stale]`` lists the datasets
+under a results folder (and writes ``DIR/catalog.csv``; with ``--stale`` only those made by
+code other than the installed one); ``granular lineage FILE [--results DIR]`` prints the
+chain of datasets a file (or figure) was made from, with their parameters and code; ``granular vtp
 STATE.nc OUT.vtp [--walls WALLS.vtp]`` converts a state for ParaView
 (:mod:`granular.io.paraview`).
 
@@ -43,7 +44,9 @@ def _run(args):
     """``granular run``: the scene checked first; exit status 1 when the guard or settling's
     time limit stops the run."""
     scene = Scene.from_yaml(args.scene)
-    from .engine.engine import SimulationError     # the engine (numba) for this command only
+    from .engine.engine import (
+        SimulationError,  # the engine (numba) for this command only
+    )
     from .pipeline import simulation as stages
     try:
         _stage(stages, scene, args)
@@ -73,6 +76,16 @@ def _stage(stages, scene, args):
     log.info("wrote %s (dataset_id %s)", args.out, did)
 
 
+def _installed_code(key):
+    """The installed code's fingerprint of ``key`` (a stage, ``figure:<function>``, or a
+    failed stage's ``<stage>``); None for a key no code has now."""
+    from .pipeline.params import stage_code
+    try:
+        return stage_code(key).fingerprint
+    except KeyError:
+        return None
+
+
 def _catalog(args):
     from .io import catalog
     errors = []
@@ -80,7 +93,12 @@ def _catalog(args):
         rows = catalog.write(args.results, errors=errors)
     else:
         rows = catalog.build(args.results, errors=errors)
-    if rows:
+    if args.stale:
+        rows = catalog.stale(rows, _installed_code)
+        print(catalog.format_table(rows, ("path", "stage", "code_of", "code", "installed"))
+              if rows else f"no stale datasets under {args.results}: every one was made by "
+                           f"the installed code")
+    elif rows:
         print(catalog.format_table(rows))
     else:
         print(f"no granular datasets under {args.results}")
@@ -125,8 +143,11 @@ def main(argv=None):
     c = sub.add_parser("catalog", help="list the datasets under a results folder")
     c.add_argument("--results", default="results", help="results folder (default: results)")
     c.add_argument("--write", action="store_true", help="also write RESULTS/catalog.csv")
-    g = sub.add_parser("lineage", help="the datasets a file was made from, with parameters")
-    g.add_argument("file", help="a granular netCDF file")
+    c.add_argument("--stale", action="store_true", help="only the datasets whose code "
+                   "fingerprint differs from the installed code's (made by other code)")
+    g = sub.add_parser("lineage", help="the datasets a file was made from, with parameters "
+                       "and the code (fingerprint, commit) of each")
+    g.add_argument("file", help="a granular netCDF file or figure (PNG)")
     g.add_argument("--results", help="results folder to look for parents in (default: the "
                    "nearest folder above FILE with a catalog.csv, else FILE's grandparent)")
     v = sub.add_parser("vtp", help="convert a state file to VTK PolyData for ParaView")

@@ -13,11 +13,19 @@ A row is a dict with the keys of :data:`COLUMNS`:
 ``scene``       the first folder below the results folder ('' for a file at its top)
 ``parents``     the parents' ids, space separated ('' for a root)
 ``created``     the ISO time the file was written
+``code``        the fingerprint of the code that made it (``granular_code``,
+                :mod:`granular.io.provenance`; '' where the file has none)
+``code_of``     which code that is (``granular_code_of``: a stage, ``figure:<function>``)
+``commit``      the git commit the code ran from (``granular_commit``; '' outside a checkout)
 
 Files whose name ends in ``.tmp`` or starts with ``.`` (atomic writes in progress) and folders
 starting with ``.`` are skipped; a ``.nc`` file that cannot be read, or is not a granular
 dataset, is skipped and reported (a warning on the ``granular`` logger, and in ``errors``).
-Command line: ``granular catalog [--results DIR] [--write]``, ``granular lineage FILE``.
+:func:`stale` picks the rows whose code differs from the code installed now. A figure (PNG)
+records its code and the ids of the datasets it draws in its text chunks, so
+:func:`lineage` starts from a figure too.
+Command line: ``granular catalog [--results DIR] [--write] [--stale]``,
+``granular lineage FILE``.
 """
 
 import csv
@@ -32,7 +40,8 @@ from .datasets import DatasetError, atomic_path
 
 log = logging.getLogger("granular.catalog")
 
-COLUMNS = ("dataset_id", "path", "stage", "scene", "parents", "created")
+COLUMNS = ("dataset_id", "path", "stage", "scene", "parents", "created", "code", "code_of",
+           "commit")
 CATALOG_NAME = "catalog.csv"
 
 
@@ -57,7 +66,10 @@ def _row(attrs, rel):
             "stage": str(attrs.get("granular_stage", "")),
             "scene": parts[0] if len(parts) > 1 else "",
             "parents": " ".join(str(attrs.get("parents", "")).split()),
-            "created": str(attrs.get("created", ""))}
+            "created": str(attrs.get("created", "")),
+            "code": str(attrs.get("granular_code", "")),
+            "code_of": str(attrs.get("granular_code_of", "")),
+            "commit": str(attrs.get("granular_commit", ""))}
 
 
 def _parameters(attrs):
@@ -153,7 +165,36 @@ def find_results_dir(path):
 
 def _missing(pid):
     return {"dataset_id": pid, "path": None, "stage": None, "scene": None, "parents": "",
-            "created": None, "missing": True}
+            "created": None, "code": "", "code_of": "", "commit": "", "missing": True}
+
+
+def _figure_attrs(path):
+    """A figure's text chunks as dataset-like attributes: its code, and as ``parents`` the
+    ids of the datasets it draws (its ``Source``: ``granular X; datasets id id ...``)."""
+    from PIL import Image
+    try:
+        with Image.open(path) as im:
+            text = dict(im.text)
+    except Exception as exc:    # PIL raises several types for damaged files
+        raise DatasetError(f"{path}: not a readable PNG figure: {exc}") from None
+    if not str(text.get("Software", "")).startswith("granular"):
+        raise DatasetError(f"{path}: a PNG, but not drawn by granular")
+    source = str(text.get("Source", ""))
+    ids = source.partition("datasets")[2].split()
+    return {"dataset_id": "-", "granular_stage": "figure", "parents": " ".join(ids),
+            **{k: v for k, v in text.items() if k.startswith("granular_")}}
+
+
+def stale(rows, installed):
+    """The rows whose recorded code is not the installed one: ``installed(code_of)`` gives
+    the installed fingerprint of that code (None when it names no code known now). A row
+    with no recorded code is stale as well: its code is unknown."""
+    out = []
+    for row in rows:
+        now = installed(row["code_of"]) if row.get("code_of") else None
+        if not row.get("code") or now != row["code"]:
+            out.append(dict(row, installed=now or ""))
+    return out
 
 
 def lineage(path, results_dir=None):
@@ -165,12 +206,12 @@ def lineage(path, results_dir=None):
     :func:`find_results_dir`); when several files have the id, the one in the child's folder,
     else in its scene, else the first by path, is taken. Rows carry ``missing``: a parent id
     found nowhere gives ``(row with missing=True, path None, None)`` instead of raising.
-    ``path`` itself must be a granular dataset (else :class:`DatasetError`)."""
+    ``path`` itself must be a granular dataset or figure (else :class:`DatasetError`)."""
     path = os.fspath(path)
     if not os.path.exists(path):
         raise DatasetError(f"{path}: no such file")
     results_dir = os.fspath(results_dir) if results_dir is not None else find_results_dir(path)
-    attrs = _attrs(path)
+    attrs = _figure_attrs(path) if path.lower().endswith(".png") else _attrs(path)
     inside = not os.path.relpath(os.path.abspath(path),
                                  os.path.abspath(results_dir)).startswith("..")
     rel = _rel(path, results_dir) if inside else os.path.abspath(path)
@@ -233,8 +274,8 @@ def _json(value, indent=2, level=0, width=88):
 
 
 def format_lineage(chain, indent="    "):
-    """Text of a :func:`lineage` chain: per dataset its stage, path, id, created, parents and
-    parameters (pretty JSON)."""
+    """Text of a :func:`lineage` chain: per dataset its stage, path, id, created, code
+    fingerprint (and which code), commit, parents and parameters (pretty JSON)."""
     lines = []
     for k, (row, params) in enumerate(chain):
         if row.get("missing"):
@@ -243,7 +284,10 @@ def format_lineage(chain, indent="    "):
             continue
         lines.append(f"[{k}] {row['stage']}  {row['path']}")
         lines.append(f"{indent}id          {row['dataset_id']}")
-        lines.append(f"{indent}created     {row['created']}")
+        lines.append(f"{indent}created     {row['created'] or '-'}")
+        lines.append(f"{indent}code        {row.get('code') or '(none recorded)'}"
+                     + (f"  ({row['code_of']})" if row.get("code_of") else ""))
+        lines.append(f"{indent}commit      {row.get('commit') or '(none recorded)'}")
         lines.append(f"{indent}parents     {row['parents'] or '(none)'}")
         lines.append(f"{indent}parameters")
         lines.append(indent + "  " + _json(params).replace("\n", "\n" + indent + "  "))

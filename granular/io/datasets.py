@@ -35,6 +35,7 @@ from .. import __version__
 from ..analysis import stress
 from ..analysis.tables import PAPER_VALUES
 from ..model.scene import WALL_LABELS
+
 # VARIABLES is imported for the readers of the contract: the table of every variable
 from .variables import VARIABLES, variable, variables  # noqa: F401
 
@@ -163,10 +164,14 @@ def trajectory_dataset(frames):
                                     "i": AXES, "wall": list(WALL_LABELS)})
 
 
-def dataset_id(stage, parameters, parents):
-    """Hash of a stage's parameters, its parents' ids and the code version (16 hex digits)."""
+def dataset_id(stage, parameters, parents, code=None):
+    """Hash (16 hex digits) of what made a dataset: its stage, the stage's parameters, its
+    parents' ids, the package version and the fingerprint of the stage's code
+    (``code``, a :class:`granular.io.provenance.Code`; None for a file no stage made)."""
     blob = json.dumps({"stage": stage, "parameters": parameters, "parents": list(parents),
-                       "version": __version__}, sort_keys=True, default=str)
+                       "version": __version__,
+                       "code": code.fingerprint if code is not None else None},
+                      sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
@@ -188,13 +193,16 @@ def atomic_path(path):
             os.remove(tmp)
 
 
-def write(ds, path, stage, parameters, parents=(), title=None):
+def write(ds, path, stage, parameters, parents=(), title=None, code=None):
     """Write ``ds`` to ``path`` atomically with the contract's global attributes.
 
-    ``parents`` are the ids of the datasets this one was made from. Returns the dataset id.
+    ``parents`` are the ids of the datasets this one was made from; ``code`` the
+    :class:`granular.io.provenance.Code` of the stage that made it, recorded as
+    ``granular_code``, ``granular_code_of`` and (in a git checkout) ``granular_commit``.
+    Returns the dataset id.
     """
     path = os.fspath(path)
-    did = dataset_id(stage, parameters, parents)
+    did = dataset_id(stage, parameters, parents, code)
     now = datetime.now(timezone.utc).isoformat(timespec="seconds")
     ds = ds.copy()
     ds.attrs.update({
@@ -211,6 +219,10 @@ def write(ds, path, stage, parameters, parents=(), title=None):
         "created": now,
         "history": f"{now} granular {__version__}: {stage}",
     })
+    if code is not None:
+        ds.attrs.update(granular_code=code.fingerprint, granular_code_of=code.key)
+        if code.commit:
+            ds.attrs["granular_commit"] = code.commit
     with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="netcdf4")
     return did

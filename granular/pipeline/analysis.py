@@ -9,6 +9,7 @@ import yaml
 
 from ..analysis import field, spheres, stress, sweeps, tables
 from ..io import datasets
+from .params import stage_code
 
 
 def _load_state(path, stage):
@@ -25,7 +26,7 @@ def run_spheres(state_file, out, spacing, radius):
     return datasets.write(datasets.spheres_dataset(axes, index, centres, radius, measured,
                                                    lower, upper),
                           out, "spheres", {"spacing": spacing, "radius": radius}, (pid,),
-                          title="representative spheres")
+                          title="representative spheres", code=stage_code("spheres"))
 
 
 def run_field(spheres_file, out, spacing):
@@ -39,7 +40,8 @@ def run_field(spheres_file, out, spacing):
     grid = field.grid_for_box(ds["box_lower"].values, ds["box_upper"].values, spacing)
     out_ds = datasets.field_dataset(field.stress_field(*axes, lattice, *grid))
     return datasets.write(out_ds, out, "field", {"spacing": spacing},
-                          (ds.attrs["dataset_id"],), title="stress field by cubic splines")
+                          (ds.attrs["dataset_id"],), title="stress field by cubic splines",
+                          code=stage_code("field"))
 
 
 def run_sweep_summary(compaction_files, out, friction, count, seed):
@@ -49,7 +51,8 @@ def run_sweep_summary(compaction_files, out, friction, count, seed):
     ds = datasets.sweep_summary_dataset(sweeps.summarise(loaded), friction, count, seed)
     return datasets.write(ds, out, "sweep-summary",
                           {"friction": list(friction), "count": list(count), "seed": list(seed)},
-                          [d.attrs["dataset_id"] for d in loaded], title="sweep summary")
+                          [d.attrs["dataset_id"] for d in loaded], title="sweep summary",
+                          code=stage_code("sweep-summary"))
 
 
 def run_paper_reference(values_yaml, out):
@@ -58,7 +61,8 @@ def run_paper_reference(values_yaml, out):
         values = yaml.safe_load(fh)
     return datasets.write(datasets.paper_reference_dataset(values), out, "paper-reference",
                           {"file": os.path.basename(values_yaml), "values": values},
-                          title="values reported by Balevicius & Markauskas (2007)")
+                          title="values reported by Balevicius & Markauskas (2007)",
+                          code=stage_code("paper-reference"))
 
 
 def run_stress_table(scenes, reference_file, out_csv, out_md):

@@ -5,6 +5,8 @@ import os
 
 from ..io import datasets
 from ..plots import paper, sweeps
+from ..plots.style import drawn_by
+from .params import figure_code, stage_code
 
 
 def run_figure(function, dataset_file, out):
@@ -14,10 +16,12 @@ def run_figure(function, dataset_file, out):
     if not callable(draw) or function.startswith("_"):
         raise ValueError(f"figure function {function!r} is not allowed: it must be a figure "
                          f"of granular.plots.paper")
-    draw(datasets.open_dataset(dataset_file), out)
+    with drawn_by(figure_code(function)):
+        draw(datasets.open_dataset(dataset_file), out)
 
 
 def run_sweep_figures(summary_file, out_dir):
     """Draw a sweep's figures from its ``summary.nc`` into ``out_dir``; returns their paths."""
-    return sweeps.sweep_figures(datasets.open_dataset(summary_file, "sweep-summary"),
-                                os.fspath(out_dir))
+    with drawn_by(stage_code("sweep-figures")):
+        return sweeps.sweep_figures(datasets.open_dataset(summary_file, "sweep-summary"),
+                                    os.fspath(out_dir))

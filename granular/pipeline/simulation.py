@@ -1,8 +1,10 @@
 """The stages that simulate, as file-to-file steps: generate, settle, compact and a sampled
 trajectory (the command line and the workflow's rule scripts call these).
 
-Each stage reads its parent dataset (if any), runs the engine, and writes its own dataset
-atomically with provenance (:mod:`granular.io.datasets`). A stage that fails writes no
+Each stage checks its scene against the memory it may use where it runs
+(:func:`granular.model.memory.check_memory`), reads its parent dataset (if any), runs the
+engine, and writes its own dataset atomically with provenance (:mod:`granular.io.datasets`:
+its stage's code fingerprint included, :mod:`granular.io.provenance`). A stage that fails writes no
 output; when a run was stopped by the guard or ran out of time, its last good state goes to
 ``<out stem>.lastgood.nc`` beside the output, for inspection. Settle and compact checkpoint
 themselves (:mod:`granular.pipeline.checkpoint`) and resume after a kill.
@@ -15,8 +17,9 @@ from ..engine.engine import Engine, SimulationError
 from ..engine.parallel import set_threads, threads
 from ..io import datasets
 from ..model import generate
+from ..model.memory import check_memory
 from .checkpoint import Checkpoint
-from .params import parameters
+from .params import parameters, stage_code
 
 __all__ = ["set_threads", "run_generate", "run_settle", "run_compact", "run_trajectory"]
 
@@ -38,7 +41,8 @@ def _keep_last_good(err, scene, stage, out, parents):
         path = _lastgood_path(out)
         datasets.write(datasets.state_dataset(err.last_good), path, stage + "-failed",
                        parameters(scene, stage), parents,
-                       title=f"granular {stage}: last good state of a failed run")
+                       title=f"granular {stage}: last good state of a failed run",
+                       code=stage_code(stage))
         return path
     return None
 
@@ -65,7 +69,8 @@ def checkpoint_for(scene, stage, out, parents):
     """The checkpoint of a stage writing ``out``: ``<out>.checkpoint.npz``, keyed by the
     stage's dataset id (its parameters and parents), every ``checkpoint.interval``."""
     return Checkpoint(os.fspath(out) + ".checkpoint.npz",
-                      datasets.dataset_id(stage, parameters(scene, stage), parents),
+                      datasets.dataset_id(stage, parameters(scene, stage), parents,
+                                          stage_code(stage)),
                       scene.checkpoint.interval)
 
 
@@ -88,12 +93,14 @@ def run_generate(scene, out):
     """Write ``initial.nc``: the generated (or explicit) particles and their contacts."""
     eng = Engine(scene, generate.particles(scene))
     return datasets.write(datasets.state_dataset(eng.full_state()), out, "generate",
-                          parameters(scene, "generate"), title=f"{scene.name}: initial state")
+                          parameters(scene, "generate"), title=f"{scene.name}: initial state",
+                          code=stage_code("generate"))
 
 
 def run_settle(scene, out, initial=None, progress_every=5.0):
     """Write ``settled.nc`` from ``initial`` (a state file) or from freshly generated
     particles, resuming from ``<out>.checkpoint.npz`` when a killed run left one."""
+    check_memory(scene)                 # here, where the job runs (granular.pipeline.plan)
     parents, particles = (), None
     if initial is not None:
         particles, pid = _load_state(initial, ("generate",))
@@ -103,23 +110,26 @@ def run_settle(scene, out, initial=None, progress_every=5.0):
         lambda ck: runs.settle(scene, particles, progress_every, ck),
         lambda result: datasets.write(_threads_noted(datasets.settle_dataset(result)), out,
                                       "settle", parameters(scene, "settle"), parents,
-                                      title=f"{scene.name}: settled state"))
+                                      title=f"{scene.name}: settled state",
+                                      code=stage_code("settle")))
 
 
 def run_compact(scene, settled, out, progress_every=5.0):
     """Write ``compaction.nc`` from a settled state file."""
+    check_memory(scene)
     state, pid = _load_state(settled, ("settle",))
     return _checkpointed(
         scene, "compact", out, (pid,),
         lambda ck: runs.compact(scene, state, progress_every, ck),
         lambda result: datasets.write(_threads_noted(datasets.compaction_dataset(result)), out,
                                       "compact", parameters(scene, "compact"), (pid,),
-                                      title=f"{scene.name}: compaction by the moving wall"))
+                                      title=f"{scene.name}: compaction by the moving wall",
+                                      code=stage_code("compact")))
 
 
 def run_trajectory(scene, out, duration, interval, initial=None, progress_every=5.0):
     """Write a trajectory file: the full state every ``interval`` (s) for ``duration`` (s)."""
-    parents, particles = (), generate.particles(scene)
+    parents, particles = (), generate.particles(scene)      # (which checks the memory)
     if initial is not None:
         particles, pid = _load_state(initial, ("generate", "settle", "compact"))
         parents = (pid,)
@@ -130,4 +140,5 @@ def run_trajectory(scene, out, duration, interval, initial=None, progress_every=
     ds["dt"] = ((), dt, {"units": "s", "long_name": "time step"})
     return datasets.write(_threads_noted(ds), out, "trajectory",
                           parameters(scene, "trajectory", duration=duration, interval=interval),
-                          parents, title=f"{scene.name}: trajectory")
+                          parents, title=f"{scene.name}: trajectory",
+                          code=stage_code("trajectory"))

@@ -19,6 +19,7 @@ behind). The PNG's ``Software`` metadata names the granular and matplotlib versi
 """
 
 import contextlib
+import contextvars
 import json
 
 import matplotlib
@@ -92,15 +93,35 @@ def _sources(*datasets):
     return f"granular {__version__}" + (f"; datasets {' '.join(ids)}" if ids else "")
 
 
+_CODE = contextvars.ContextVar("granular_figure_code", default=None)
+
+
+@contextlib.contextmanager
+def drawn_by(code):
+    """Within the block, every PNG written records ``code`` (a
+    :class:`granular.io.provenance.Code`: the figure's code) as the text chunks
+    ``granular_code``, ``granular_code_of`` and ``granular_commit``, as datasets do."""
+    token = _CODE.set(code)
+    try:
+        yield
+    finally:
+        _CODE.reset(token)
+
+
 def _save(fig, out, sources=""):
     """Write ``fig`` to ``out`` as PNG at :data:`DPI`, atomically
     (:func:`granular.io.datasets.atomic_path`): on failure ``out`` is left as it was and no
-    temporary file remains."""
+    temporary file remains. The metadata name the software, the datasets drawn and, within
+    :func:`drawn_by`, the figure's code."""
+    metadata = {"Software": f"granular {__version__}, matplotlib {matplotlib.__version__}",
+                "Source": sources or f"granular {__version__}"}
+    code = _CODE.get()
+    if code is not None:
+        metadata.update(granular_code=code.fingerprint, granular_code_of=code.key)
+        if code.commit:
+            metadata["granular_commit"] = code.commit
     with atomic_path(out) as tmp:
-        fig.savefig(tmp, format="png", dpi=DPI,
-                    metadata={"Software": f"granular {__version__}, matplotlib "
-                                          f"{matplotlib.__version__}",
-                              "Source": sources or f"granular {__version__}"})
+        fig.savefig(tmp, format="png", dpi=DPI, metadata=metadata)
 
 
 @contextlib.contextmanager

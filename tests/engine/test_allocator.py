@@ -1,19 +1,37 @@
 """Tests for granular.engine.allocator: freed large arrays leave the resident set."""
 
+import os
+import subprocess
 import sys
+import textwrap
 
-import numpy as np
 import pytest
 
-from granular.engine import allocator
+# In a fresh interpreter: the heap of the test process holds free space left by earlier
+# tests, which malloc reuses before it maps anything, whatever the threshold.
+_PROBE = textwrap.dedent("""
+    import numpy as np
+    from granular.engine import allocator
+
+    def rss():
+        with open("/proc/self/status") as fh:
+            return next(int(l.split()[1]) * 1024 for l in fh if l.startswith("VmRSS:"))
+
+    mapped = allocator.keep_large_arrays_mapped()
+    big = np.ones(2_000_000)          # 16 MiB: freeing it raises glibc's dynamic threshold
+    del big
+    block = np.ones(1_000_000)        # 8 MiB, touched
+    after = np.ones(1000)             # a small block behind it
+    held = rss()
+    del block
+    print(mapped, held - rss(), after.sum(), allocator.keep_large_arrays_mapped())
+""")
 
 
-def _rss():
-    with open("/proc/self/status") as fh:
-        for line in fh:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) * 1024
-    raise KeyError("VmRSS")
+def _probe(env=None):
+    out = subprocess.run([sys.executable, "-c", _PROBE], capture_output=True, text=True,
+                         check=True, env=env).stdout.split()
+    return out[0] == "True", int(out[1]), float(out[2]), out[3] == "True"
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc and /proc: Linux only")
@@ -22,15 +40,19 @@ def test_a_freed_large_array_is_returned_to_the_system():
     glibc's own rule would have raised its threshold past 8 MiB after the 16 MiB block was
     freed and served the 8 MiB one from the heap, where it stays resident behind the small
     block allocated after it."""
-    if not allocator.keep_large_arrays_mapped():
+    mapped, released, small, still = _probe()
+    if not mapped:
         pytest.skip("not glibc, or MALLOC_MMAP_THRESHOLD_ set by the user")
-    big = np.ones(2_000_000)          # 16 MiB: freeing it raises a dynamic threshold
-    del big
-    block = np.ones(1_000_000)        # 8 MiB, touched
-    after = np.ones(1000)             # a small block behind it
-    held = _rss()
-    del block
-    freed = _rss()
-    assert held - freed > 7 * 2 ** 20
-    assert after.sum() == 1000.0
-    assert allocator.keep_large_arrays_mapped()      # once per process, still in effect
+    assert released > 7 * 2 ** 20
+    assert small == 1000.0
+    assert still                                     # once per process, still in effect
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc and /proc: Linux only")
+def test_a_users_threshold_is_left_alone_and_the_heap_keeps_the_block():
+    """The control: with the user's threshold of 32 MiB the 8 MiB block comes from the heap
+    and stays resident after it is freed, and the library does not override it."""
+    env = dict(os.environ, MALLOC_MMAP_THRESHOLD_=str(32 * 2 ** 20))
+    mapped, released, _, _ = _probe(env)
+    assert not mapped
+    assert released < 2 ** 20

@@ -38,3 +38,13 @@ def test_cli_refuses_a_scene_larger_than_this_machine(tmp_path, capsys):
     assert cli.main(["run", str(f), "--stage", "generate", "--out", str(out)]) == 2
     assert not out.exists()
     assert "too large for this machine" in capsys.readouterr().err
+
+
+def test_a_slurm_job_has_the_memory_of_its_allocation():
+    """Inside a SLURM job the memory a run may use is at most the job's allocation
+    (SLURM_MEM_PER_NODE, MB; or per CPU times the CPUs), not the node's free memory."""
+    from granular.model.memory import available_memory
+    machine = available_memory({})
+    assert available_memory({"SLURM_MEM_PER_NODE": "100"}) == min(machine, 100 * 2 ** 20)
+    per_cpu = {"SLURM_MEM_PER_CPU": "50", "SLURM_CPUS_PER_TASK": "3"}
+    assert available_memory(per_cpu) == min(machine, 150 * 2 ** 20)

@@ -12,8 +12,9 @@ from hypothesis import strategies as st
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
-from granular.pipeline.plan import ConfigError, plan
+from granular.model.memory import ResourceError
 from granular.model.scene import SceneError
+from granular.pipeline.plan import ConfigError, plan
 
 ROOT = Path(__file__).resolve().parents[2]
 SCHEMA = str(ROOT / "workflow" / "schemas" / "config.schema.yaml")
@@ -84,8 +85,7 @@ def test_random_wrong_value_gives_one_clear_error(path, value, extra):
 
 @pytest.mark.parametrize("count", [60_000_000, 10 ** 12])
 def test_huge_sweep_counts_refused_at_start(count):
-    """Sweep counts beyond the schema's limit, or beyond this machine's memory, are refused
-    before any job, naming the key."""
+    """Sweep counts beyond the schema's limit are refused before any job, naming the key."""
     cfg = copy.deepcopy(DEFAULT)
     cfg["sweeps"]["default"]["count"] = [1980, count]
     with pytest.raises((WorkflowError, ConfigError)) as info:
@@ -93,10 +93,19 @@ def test_huge_sweep_counts_refused_at_start(count):
     assert "count" in str(info.value)
 
 
-def test_count_that_does_not_fit_in_memory_is_refused_by_the_plan():
-    """40 million particles pass the schema but not the memory check, at workflow start."""
+def test_count_larger_than_this_machine_is_planned_and_refused_by_its_job(tmp_path):
+    """40 million particles need more memory than this machine has. The plan takes them (the
+    machine that plans, a cluster's login node, need not be the one that runs) and sizes the
+    job's request from the estimate; the job itself refuses, naming the key, before it
+    allocates anything."""
+    from granular.model.memory import available_memory
+    from granular.pipeline import simulation
+    from granular.pipeline.resources import job_resources
     cfg = copy.deepcopy(DEFAULT)
     cfg["sweeps"]["default"]["count"] = [40_000_000]
-    with pytest.raises(ConfigError) as info:
-        check(cfg)
-    assert "too large for this machine" in str(info.value)
+    p = check(cfg)
+    key = next(k for k in p.scenes if "N40000000" in k)
+    assert job_resources(p.scenes[key], "generate")["mem_mb"] * 2 ** 20 > available_memory()
+    with pytest.raises(ResourceError, match="'particles.count' = 40000000 is too large"):
+        simulation.run_generate(p.scenes[key], tmp_path / "initial.nc")
+    assert not (tmp_path / "initial.nc").exists()

@@ -24,10 +24,10 @@ import yaml
 from granular.engine.engine import Engine
 from granular.model import generate
 from granular.model.memory import memory_estimate
+from granular.model.scene import Scene
 from granular.pipeline import checkpoint, resources, simulation
 from granular.pipeline.params import parameters, scene_from_params
 from granular.pipeline.plan import plan
-from granular.model.scene import Scene
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -117,14 +117,33 @@ def test_workflow_jobs_carry_the_scene_resources(tmp_path):
     config = {}
     update_config(config, yaml.safe_load((wd / "config/config.yaml").read_text()))
     validate(config, str(wd / "workflow/schemas/config.schema.yaml"))
-    scenes = plan(config).scenes
+    p = plan(config)
     for key in ("sweeps/default/mu0.3_N1980_s1", "sweeps/default/mu0.3_N8000_s1", "paper_mu0"):
-        want = resources.job_resources(scenes[key], "settle")
-        path = f"results/{key}/settled.nc"
+        want = resources.job_resources(p.scenes[key], "settle")
+        path = f"results/{p.owner(key, 'settled')}/settled.nc"   # (N1980: paper_mu0.3's)
         assert (runtime[path], mem[path]) == (want["runtime"], want["mem_mb"]), key
-    small, large = (f"results/sweeps/default/mu0.3_N{n}_s1/settled.nc" for n in (1980, 8000))
+    small, large = (f"results/{p.owner(f'sweeps/default/mu0.3_N{n}_s1', 'settled')}/settled.nc"
+                    for n in (1980, 8000))
     assert runtime[small] == resources.RUNTIME_FLOOR_MIN <= runtime[large]
     assert mem[large] >= mem[small]
+
+
+def test_a_login_node_smaller_than_the_nodes_plans_what_they_hold(tmp_path):
+    """A sweep case of 40 million particles needs more memory than this machine (the login
+    node here) has: the dry run with the SLURM profile plans it, asking the cluster for its
+    estimate, instead of refusing it (the job checks its own allocation where it runs)."""
+    pytest.importorskip("snakemake_executor_plugin_slurm",
+                        reason="snakemake-executor-plugin-slurm not installed")
+    from granular.model.memory import available_memory
+    wd = copy_workflow(tmp_path)
+    (wd / "config" / "huge.yaml").write_text(yaml.safe_dump({
+        "run": [], "run_sweeps": ["huge"], "studies": {"enabled": False},
+        "sweeps": {"huge": {"friction": [0.3], "count": [40_000_000]}}}))
+    proc = _snakemake(wd, "-n", "--workflow-profile", "workflow/profiles/slurm",
+                      "--executor", "dryrun", "--configfile", "config/huge.yaml")
+    mem = [int(m) for m in re.findall(r"rule settle:\n(?:    .*\n)*?    resources: .*mem_mb=(\d+)",
+                                      proc.stdout)]
+    assert len(mem) == 1 and mem[0] * 2 ** 20 > available_memory()
 
 
 # ----------------------------------------------------------------- the SLURM cluster
@@ -284,3 +303,26 @@ def test_workflow_on_slurm_matches_a_local_run(cluster, tmp_path, monkeypatch):
                         for j in sorted(jobs, key=int))
     print(f"\nSLURM jobs: {summary}\nwall time: local {local_wall:.0f} s (-c 2), "
           f"SLURM {slurm_wall:.0f} s")
+
+
+def test_a_job_checks_the_memory_of_its_own_allocation(cluster, tmp_path):
+    """A scene whose estimate (about 480 MB) exceeds its job's allocation (100 MB, set for the
+    rule): the plan submits it, and the job refuses at its start, naming the key, the
+    estimate and the memory it was given, before it allocates anything."""
+    wd = copy_workflow(tmp_path / "wd")
+    (wd / "config" / "big.yaml").write_text(yaml.safe_dump({
+        "run": ["big"], "run_sweeps": [], "studies": {"enabled": False},
+        "scenes": {"big": {"scene": {"particles": {"count": 150_000}, "contact":
+                                     {"friction": 0.3}}, "outputs": ["initial"]}}}))
+    args = ["results/big/initial.nc", "--workflow-profile", "workflow/profiles/slurm",
+            "--configfile", "config/big.yaml", "--set-resources", "generate:mem_mb=100",
+            "--retries", "0", "--jobs", "1", "--slurm-status-command", "squeue",
+            "--slurm-init-seconds-before-status-checks", "1",
+            "--seconds-between-status-checks", "1", "--latency-wait", "5"]
+    proc = subprocess.run([sys.executable, "-m", "snakemake", *args], cwd=wd, env=cluster.env,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode != 0
+    log = (wd / "results/big/logs/generate.log").read_text()
+    assert "'particles.count' = 150000 is too large" in log, log
+    assert "0.1 GiB is available to it" in log and "SLURM job's allocation" in log, log
+    assert not (wd / "results/big/initial.nc").exists()

@@ -13,7 +13,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
 ATTRS = ("Conventions", "title", "granular_version", "dataset_id", "parents", "parameters",
-         "created", "history")
+         "created", "history", "granular_code", "granular_code_of")
 
 
 def copy_workflow(dest):
@@ -99,6 +99,13 @@ def test_smoke_run_produces_every_target_as_contract_datasets(smoke_runs):
                 assert "units" in v.attrs and "long_name" in v.attrs, (f.name, name)
     for parents in ids.values():
         assert set(parents) <= set(ids)
+    from granular.io.provenance import commit
+    from granular.pipeline.params import stage_code
+    for f in files:                    # made by the installed code, in this checkout
+        with xr.open_dataset(f) as ds:
+            code = stage_code(ds.attrs["granular_code_of"])
+            assert ds.attrs["granular_code"] == code.fingerprint, f
+            assert ds.attrs.get("granular_commit") == commit(), f
     with xr.open_dataset(res / smoke["run"][1] / "compaction.nc") as ds:
         assert set(ds["stress_eq1"].dims) == {"time", "i", "j"}
         assert ds["wall_force"].dims == ("time", "wall", "i")
@@ -148,6 +155,63 @@ def test_report_collects_the_figures(smoke_runs, tmp_path):
         assert name in text
 
 
+def planned(wd, env=None, *args):
+    """``[(rule, output)]`` of the jobs a dry run of the smoke config plans (with ``env``:
+    e.g. another copy of the package on PYTHONPATH)."""
+    proc = subprocess.run([sys.executable, "-m", "snakemake", "-n", "--configfile",
+                           "config/smoke.yaml", *args], cwd=wd, env=env, capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    return proc.stdout, re.findall(r"rule (\w+):\n(?:    .*\n)*?    output: (\S+)", proc.stdout)
+
+
+def edited_package(tmp_path, relative, old, new):
+    """An environment whose PYTHONPATH puts a copy of the package first, ``relative`` (a
+    file of it) edited: ``old`` replaced by ``new``."""
+    import os
+
+    import granular
+    src = Path(granular.__file__).resolve().parent
+    copy = tmp_path / "pkg" / "granular"
+    shutil.copytree(src, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    path = copy / relative
+    text = path.read_text()
+    assert old in text
+    path.write_text(text.replace(old, new, 1))
+    return dict(os.environ, PYTHONPATH=str(copy.parent))
+
+
+def test_an_unchanged_tree_plans_nothing(smoke_runs):
+    """After the run, a dry run of the same config with the same code has nothing to do."""
+    out, jobs = planned(smoke_runs[0])
+    assert jobs == [] and "Nothing to be done" in out
+
+
+def test_a_change_to_a_stress_function_reruns_the_analysis_not_the_settling(smoke_runs,
+                                                                             tmp_path):
+    """Eq. 1's per-particle moments changed by one line: the stages that compute with them
+    (compaction, spheres, field, the sweep summary, the table, the figures drawn from those)
+    are planned again, generation and settling are not."""
+    env = edited_package(tmp_path, "analysis/stress.py", "    s = np.zeros((len(pos), 3, 3))",
+                         "    s = np.zeros((len(pos), 3, 3)) + 0.0")
+    out, jobs = planned(smoke_runs[0], env)
+    rules = {r for r, _ in jobs}
+    assert {"compact", "spheres", "field", "figure", "stress_table", "sweep_summary"} <= rules
+    assert not rules & {"generate", "settle"}
+    assert "Params have changed since last execution" in out
+    drawn = {Path(p).stem for r, p in jobs if r == "figure"}
+    assert drawn == {"fig4-7_reactions", "fig5-8_stresses", "fig9_sigma33", "fig10_sigma1"}
+
+
+def test_a_change_to_a_figure_reruns_that_figure_only(smoke_runs, tmp_path):
+    env = edited_package(tmp_path, "plots/paper.py", 'ax.set_ylabel("force (N)")',
+                         'ax.set_ylabel("force in N")')
+    _, jobs = planned(smoke_runs[0], env)
+    _, smoke = smoke_config()
+    assert {(r, p) for r, p in jobs if r != "all"} == {
+        ("figure", f"results/smoke/{s}/figures/fig4-7_reactions.png") for s in smoke["run"]}
+
+
 def test_changing_one_compaction_parameter_reruns_only_compaction_and_after(smoke_runs,
                                                                               tmp_path):
     """Changing compact.duration of one scene marks its compaction and what depends on it as
@@ -172,8 +236,9 @@ def test_changing_one_compaction_parameter_reruns_only_compaction_and_after(smok
 
 
 def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
-    """The default config's DAG: one generate/settle/compact per paper scene and sweep case,
-    the analysis and six figures per paper scene, one summary and figure job per sweep."""
+    """The default config's DAG: one generate/settle/compact per distinct scene (the paper
+    scenes and the sweep cases that are not one of them), the analysis and six figures per
+    paper scene, one summary and figure job per sweep."""
     wd = copy_workflow(tmp_path)
     base, _ = smoke_config()
     n_cases = sum(len(s["friction"]) * len(s["count"]) * len(s.get("seeds", [1]))
@@ -181,9 +246,18 @@ def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
     n_scenes = len(base["run"])
     counts = job_counts(wd)
     figures = yaml.safe_load((ROOT / "workflow" / "data" / "figures.yaml").read_text())
-    expected = {"generate": n_scenes + n_cases, "settle": n_scenes + n_cases,
-                "compact": n_scenes + n_cases, "spheres": n_scenes, "field": n_scenes,
-                "figure": len(figures) * n_scenes, "vtp": n_scenes, "sweep_summary": len(base["run_sweeps"]),
+    # a sweep case of the base count and seed whose friction is a paper scene's is that
+    # scene: its generate, settle and compact are made once, in the scene's folder
+    frictions = {base["scenes"][n]["scene"]["contact"]["friction"] for n in base["run"]}
+    count, seed = base["base"]["particles"]["count"], base["base"]["particles"].get("seed", 1)
+    shared = sum(1 for k, s in base["sweeps"].items() if k in base["run_sweeps"]
+                 for mu in s["friction"] for n in s["count"] for sd in s.get("seeds", [1])
+                 if n == count and sd == seed and mu in frictions)
+    assert shared == 2
+    made = n_scenes + n_cases - shared
+    expected = {"generate": made, "settle": made, "compact": made, "spheres": n_scenes,
+                "field": n_scenes, "figure": len(figures) * n_scenes, "vtp": n_scenes,
+                "sweep_summary": len(base["run_sweeps"]),
                 "sweep_figures": len(base["run_sweeps"]), "paper_reference": 1,
                 "stress_table": 1, "catalog": 1, "all": 1,
                 "study_analytic": 1, "study_compaction": 1, "study_error_vs_runtime": 1,

@@ -3,7 +3,7 @@
 
 rule spheres:
     input:
-        lambda wildcards: f"{RESULTS}/{wildcards.scene}/{ANALYSIS['spheres']['state']}.nc",
+        scene_input(ANALYSIS["spheres"]["state"]),
     output:
         f"{RESULTS}/{{scene}}/spheres.nc",
     log:
@@ -14,6 +14,7 @@ rule spheres:
         mem_mb=job_resource("spheres", "mem_mb"),
         runtime=job_resource("spheres", "runtime"),
     params:
+        code=code_of("spheres"),
         spacing=ANALYSIS["spheres"]["spacing"],
         radius=ANALYSIS["spheres"]["radius"],
     script:
@@ -22,7 +23,7 @@ rule spheres:
 
 rule field:
     input:
-        f"{RESULTS}/{{scene}}/spheres.nc",
+        scene_input("spheres"),
     output:
         f"{RESULTS}/{{scene}}/field.nc",
     log:
@@ -33,6 +34,7 @@ rule field:
         mem_mb=job_resource("field", "mem_mb"),
         runtime=job_resource("field", "runtime"),
     params:
+        code=code_of("field"),
         spacing=ANALYSIS["field"]["spacing"],
     script:
         "../scripts/field.py"

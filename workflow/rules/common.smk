@@ -5,7 +5,7 @@ from pathlib import Path
 import yaml
 from snakemake.utils import validate
 
-from granular.pipeline.params import parameters
+from granular.pipeline.params import figure_code, parameters, stage_code
 from granular.pipeline.plan import plan
 from granular.pipeline.resources import job_resources
 
@@ -21,6 +21,12 @@ PLAN = plan(config)
 SCENES = PLAN.scenes  # scene key (its folder below RESULTS) -> Scene
 OUTPUTS = PLAN.outputs
 SWEEP_CASES = PLAN.sweep_cases
+for (
+    _key,
+    _file,
+    _owner,
+) in PLAN.shared():  # equal datasets are made once (granular.pipeline.plan)
+    logger.info(f"{_key}: {_file}.nc is that of {_owner} (the same parameters)")
 
 with open(
     Path(workflow.current_basedir, "../data/figures.yaml"), encoding="utf-8"
@@ -46,8 +52,38 @@ def stage_params(stage):
     return lambda wildcards: parameters(SCENES[wildcards.scene], stage)
 
 
+def code_of(key):
+    """`params: code=` of a rule: the fingerprint of its stage's code
+    (granular.pipeline.params.STAGE_CODE), so that a change to that code, and only such a
+    change, reruns the rule (Snakemake's params trigger)."""
+    return stage_code(key).fingerprint
+
+
+def figure_code_of(wildcards):
+    """`params: code=` of a paper figure: the fingerprint of its drawing function's code."""
+    return figure_code(FIGURES[wildcards.figure]["function"]).fingerprint
+
+
+def owner(key, file):
+    """The scene folder that makes `file` ("initial", "settled", "compaction", "spheres",
+    "field") of scene `key`: its own unless an earlier scene has the same parameters."""
+    if file in ("spheres", "field"):  # made from that state with the run's settings
+        file = ANALYSIS["spheres"]["state"]
+    return PLAN.owner(key, file)
+
+
+def scene_file(key, file):
+    """The path of `file` (as `owner`) of scene `key`."""
+    return f"{RESULTS}/{owner(key, file)}/{file}.nc"
+
+
+def scene_input(file):
+    """An `input:` function: `file` of the rule's scene, where it is made."""
+    return lambda wildcards: scene_file(wildcards.scene, file)
+
+
 def figure_input(wildcards):
-    return f"{RESULTS}/{wildcards.scene}/{FIGURES[wildcards.figure]['input']}.nc"
+    return scene_file(wildcards.scene, FIGURES[wildcards.figure]["input"])
 
 
 def figure_entry(key):
@@ -60,18 +96,22 @@ def scene_targets(name):
     out = []
     for what in OUTPUTS[name]:
         if what == "figures":
-            out += [f"{RESULTS}/{name}/figures/{f}.png" for f in FIGURES]
+            out += [
+                f"{RESULTS}/{owner(name, row['input'])}/figures/{f}.png"
+                for f, row in FIGURES.items()
+            ]
         elif what == "vtp":
-            out += [f"{RESULTS}/{name}/{s}.vtp" for s in ("settled", "final")]
+            out += [
+                f"{RESULTS}/{owner(name, 'settled')}/settled.vtp",
+                f"{RESULTS}/{owner(name, 'compaction')}/final.vtp",
+            ]
         else:
-            out.append(f"{RESULTS}/{name}/{what}.nc")
+            out.append(scene_file(name, what))
     return out
 
 
 def sweep_cases_compaction(wildcards):
-    return [
-        f"{RESULTS}/{key}/compaction.nc" for key, *_ in SWEEP_CASES[wildcards.sweep]
-    ]
+    return [scene_file(key, "compaction") for key, *_ in SWEEP_CASES[wildcards.sweep]]
 
 
 def sweep_case_coords(wildcards):
@@ -89,7 +129,7 @@ def table_scenes():
 
 
 def table_compactions(wildcards):
-    return [f"{RESULTS}/{n}/compaction.nc" for n in table_scenes()]
+    return [scene_file(n, "compaction") for n in table_scenes()]
 
 
 def dataset_targets():
@@ -100,16 +140,12 @@ def dataset_targets():
         out += [t for t in scene_targets(name) if t.endswith(".nc")]
         wants = set(OUTPUTS[name])
         if "figures" in wants:
-            out += [f"{RESULTS}/{name}/{c}.nc" for c in chain]
+            out += [scene_file(name, c) for c in chain]
         if "vtp" in wants:
-            out += [f"{RESULTS}/{name}/{c}.nc" for c in chain[:3]]
+            out += [scene_file(name, c) for c in chain[:3]]
     for sweep, cases in SWEEP_CASES.items():
         out.append(f"{RESULTS}/sweeps/{sweep}/summary.nc")
-        out += [
-            f"{RESULTS}/{key}/{c}.nc"
-            for key, *_ in cases
-            for c in ("initial", "settled", "compaction")
-        ]
+        out += [scene_file(key, c) for key, *_ in cases for c in chain[:3]]
     if table_scenes():
         out.append(f"{RESULTS}/paper_reference.nc")
     return sorted(set(out)) + study_dataset_targets()
@@ -146,7 +182,7 @@ def study_compaction_cases():
 
 
 def study_compaction_settled(wildcards):
-    return [f"{RESULTS}/{n}/settled.nc" for n in study_compaction_cases().values()]
+    return [scene_file(n, "settled") for n in study_compaction_cases().values()]
 
 
 STUDY_COMPACTION = (

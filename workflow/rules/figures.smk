@@ -19,6 +19,7 @@ rule figure:
         mem_mb=job_resource("figures", "mem_mb"),
         runtime=job_resource("figures", "runtime"),
     params:
+        code=figure_code_of,
         function=figure_entry("function"),
         caption=figure_entry("caption"),
     script:
@@ -38,5 +39,7 @@ rule sweep_figures:
         f"{RESULTS}/sweeps/{{sweep}}/logs/figures.log",
     benchmark:
         f"{RESULTS}/sweeps/{{sweep}}/benchmarks/figures.tsv"
+    params:
+        code=code_of("sweep-figures"),
     script:
         "../scripts/sweep_figures.py"

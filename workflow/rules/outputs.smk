@@ -3,8 +3,8 @@
 
 rule vtp:
     input:
-        settled=f"{RESULTS}/{{scene}}/settled.nc",
-        final=f"{RESULTS}/{{scene}}/compaction.nc",
+        settled=scene_input("settled"),
+        final=scene_input("compaction"),
     output:
         settled=f"{RESULTS}/{{scene}}/settled.vtp",
         final=f"{RESULTS}/{{scene}}/final.vtp",
@@ -15,6 +15,8 @@ rule vtp:
     resources:
         mem_mb=job_resource("vtp", "mem_mb"),
         runtime=job_resource("vtp", "runtime"),
+    params:
+        code=code_of("vtp"),
     script:
         "../scripts/vtp.py"
 
@@ -29,6 +31,7 @@ rule sweep_summary:
     benchmark:
         f"{RESULTS}/sweeps/{{sweep}}/benchmarks/summary.tsv"
     params:
+        code=code_of("sweep-summary"),
         coords=sweep_case_coords,
     script:
         "../scripts/sweep_summary.py"
@@ -41,6 +44,8 @@ rule paper_reference:
         f"{RESULTS}/paper_reference.nc",
     log:
         f"{RESULTS}/logs/paper_reference.log",
+    params:
+        code=code_of("paper-reference"),
     script:
         "../scripts/paper_reference.py"
 
@@ -59,6 +64,7 @@ rule stress_table:
     log:
         f"{RESULTS}/logs/stress_table.log",
     params:
+        code=code_of("stress-table"),
         scenes=table_scenes(),
         references=[config["scenes"][n]["reference"] for n in table_scenes()],
     script:
@@ -76,5 +82,7 @@ rule catalog:
         ),
     log:
         f"{RESULTS}/logs/catalog.log",
+    params:
+        code=code_of("catalog"),
     script:
         "../scripts/catalog.py"

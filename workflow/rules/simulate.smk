@@ -13,6 +13,7 @@ rule generate:
         mem_mb=job_resource("generate", "mem_mb"),
         runtime=job_resource("generate", "runtime"),
     params:
+        code=code_of("generate"),
         scene=stage_params("generate"),
         name=scene_name,
     script:
@@ -21,7 +22,7 @@ rule generate:
 
 rule settle:
     input:
-        f"{RESULTS}/{{scene}}/initial.nc",
+        scene_input("initial"),
     output:
         f"{RESULTS}/{{scene}}/settled.nc",
     log:
@@ -33,6 +34,7 @@ rule settle:
         mem_mb=job_resource("settle", "mem_mb"),
         runtime=job_resource("settle", "runtime"),
     params:
+        code=code_of("settle"),
         scene=stage_params("settle"),
         name=scene_name,
     script:
@@ -41,7 +43,7 @@ rule settle:
 
 rule compact:
     input:
-        f"{RESULTS}/{{scene}}/settled.nc",
+        scene_input("settled"),
     output:
         f"{RESULTS}/{{scene}}/compaction.nc",
     log:
@@ -53,6 +55,7 @@ rule compact:
         mem_mb=job_resource("compact", "mem_mb"),
         runtime=job_resource("compact", "runtime"),
     params:
+        code=code_of("compact"),
         scene=stage_params("compact"),
         name=scene_name,
     script:

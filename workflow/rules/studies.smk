@@ -13,6 +13,7 @@ rule study_analytic:
     benchmark:
         f"{STUDY_DIR}/benchmarks/analytic.tsv"
     params:
+        code=code_of("study-analytic"),
         repeat=STUDIES["analytic"]["repeat"],
     script:
         "../scripts/study_analytic.py"
@@ -28,6 +29,7 @@ rule study_compaction:
     benchmark:
         f"{STUDY_DIR}/benchmarks/compaction.tsv"
     params:
+        code=code_of("study-compaction"),
         cases=STUDY_COMPACTION["cases"],
         scenes=STUDY_COMPACTION["scenes"],
         names=STUDY_COMPACTION["names"],
@@ -51,6 +53,8 @@ rule study_error_vs_runtime:
         f"{STUDY_DIR}/logs/error_vs_runtime.log",
     benchmark:
         f"{STUDY_DIR}/benchmarks/error_vs_runtime.tsv"
+    params:
+        code=code_of("study-error-vs-runtime"),
     script:
         "../scripts/study_error_vs_runtime.py"
 
@@ -63,6 +67,7 @@ rule study_stability_cases:
     benchmark:
         f"{STUDY_DIR}/benchmarks/stability_cases.tsv"
     params:
+        code=code_of("study-stability-cases"),
         duration=STUDIES["stability"]["duration"],
     script:
         "../scripts/study_stability_cases.py"
@@ -76,6 +81,7 @@ rule study_deep_column:
     benchmark:
         f"{STUDY_DIR}/benchmarks/deep_column.tsv"
     params:
+        code=code_of("study-deep-column"),
         n_particles=STUDIES["deep_column"]["count"],
         duration=STUDIES["deep_column"]["duration"],
     script:
@@ -96,5 +102,7 @@ rule study_stability:
         f"{STUDY_DIR}/logs/stability.log",
     benchmark:
         f"{STUDY_DIR}/benchmarks/stability.tsv"
+    params:
+        code=code_of("study-stability-table"),
     script:
         "../scripts/study_stability.py"

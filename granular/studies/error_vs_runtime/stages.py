@@ -2,9 +2,9 @@
 compaction rows and the summary with its figure and table."""
 
 from ...io import datasets
-from ...pipeline.params import parameters
+from ...pipeline.params import parameters, stage_code
 from ...plots.studies import error_vs_runtime
-from .cases import FRACTIONS, PHASES, SCHEMES, CASES, analytic_rows
+from .cases import CASES, FRACTIONS, PHASES, SCHEMES, analytic_rows
 from .compaction import COMPACTION_FRACTIONS, REFERENCE_FRACTION, compaction_rows
 from .report import markdown
 from .summary import TARGET, compaction_dataset, rows_dataset, summarise
@@ -16,7 +16,8 @@ def run_analytic(out, repeat=3, fractions=FRACTIONS):
     return datasets.write(rows_dataset(rows), out, "study-analytic",
                           {"cases": list(CASES), "schemes": list(SCHEMES),
                            "fractions": list(fractions), "phases": PHASES, "repeat": repeat},
-                          title="error against run time: analytic cases")
+                          title="error against run time: analytic cases",
+                          code=stage_code("study-analytic"))
 
 
 def run_compaction(scenes, out, duration=0.2, fractions=COMPACTION_FRACTIONS,
@@ -36,7 +37,8 @@ def run_compaction(scenes, out, duration=0.2, fractions=COMPACTION_FRACTIONS,
     return datasets.write(compaction_dataset(rows, between), out, "study-compaction",
                           {"scenes": params, "duration": duration, "fractions": list(fractions),
                            "reference_fraction": reference_fraction}, parents,
-                          title="error against run time: the paper's compaction stage")
+                          title="error against run time: the paper's compaction stage",
+                          code=stage_code("study-compaction"))
 
 
 def run_summary(inputs, out_nc, out_png, out_md, target=TARGET):
@@ -45,7 +47,8 @@ def run_summary(inputs, out_nc, out_png, out_md, target=TARGET):
     loaded = [datasets.open_dataset(f, ("study-analytic", "study-compaction")) for f in inputs]
     summary = summarise(loaded, target)
     datasets.write(summary, out_nc, "study-error-vs-runtime", {"target": target},
-                   [d.attrs["dataset_id"] for d in loaded], title="error against run time")
+                   [d.attrs["dataset_id"] for d in loaded], title="error against run time",
+                   code=stage_code("study-error-vs-runtime"))
     written = datasets.open_dataset(out_nc, "study-error-vs-runtime")
     error_vs_runtime(written, out_png)
     with datasets.atomic_path(out_md) as tmp, open(tmp, "w", encoding="utf-8") as fh:

@@ -110,7 +110,8 @@ def run_too_large(c, folder, factor=FACTOR, escalate=ESCALATE):
             eng = simulation.guarded(c.scene, "trajectory", out, (), forced)
             datasets.write(datasets.state_dataset(eng.full_state()), out, "trajectory",
                            params.parameters(c.scene, "trajectory"),
-                           title="forced run: final state")
+                           title="forced run: final state",
+                           code=params.stage_code("study-stability-cases"))
             rec.update(forced_stopped=0, forced_guard="none", forced_message="",
                        forced_time=eng.time, forced_max_overlap=eng.max_overlap_seen)
             stopped = False

@@ -5,6 +5,7 @@ import os
 import xarray as xr
 
 from ...io import datasets
+from ...pipeline.params import stage_code
 from .cases import FACTOR, cases, deep_column_case
 from .report import markdown, suite_dataset
 from .runs import run_case
@@ -17,7 +18,8 @@ def run_suite(out, duration=0.5, factor=FACTOR, names=None):
     return datasets.write(suite_dataset(records, factor), out, "study-stability",
                           {"duration": duration, "factor": factor,
                            "cases": [c.name for c in selected]},
-                          title="stability suite: the cases")
+                          title="stability suite: the cases",
+                          code=stage_code("study-stability-cases"))
 
 
 def run_column(out, count=20000, duration=1.0, factor=FACTOR):
@@ -26,7 +28,8 @@ def run_column(out, count=20000, duration=1.0, factor=FACTOR):
     rec = run_case(c, os.path.dirname(os.path.abspath(out)), factor)
     return datasets.write(suite_dataset([rec], factor), out, "study-stability",
                           {"count": count, "duration": duration, "factor": factor},
-                          title="stability suite: the deep column")
+                          title="stability suite: the deep column",
+                          code=stage_code("study-deep-column"))
 
 
 def run_table(inputs, out_nc, out_md):
@@ -37,7 +40,8 @@ def run_table(inputs, out_nc, out_md):
         v.encoding = {}
     merged.attrs = {"too_large_factor": loaded[0].attrs.get("too_large_factor", FACTOR)}
     datasets.write(merged, out_nc, "study-stability-table", {},
-                   [d.attrs["dataset_id"] for d in loaded], title="stability suite")
+                   [d.attrs["dataset_id"] for d in loaded], title="stability suite",
+                   code=stage_code("study-stability-table"))
     written = datasets.open_dataset(out_nc, "study-stability-table")
     with datasets.atomic_path(out_md) as tmp, open(tmp, "w", encoding="utf-8") as fh:
         fh.write(markdown(written))

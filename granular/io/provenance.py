@@ -1,0 +1,217 @@
+"""Which code made a dataset: a fingerprint of exactly the sources a stage's result depends on,
+and the git commit of the checkout the package runs from.
+
+A stage's code is named by its entry points, ``"module:function"`` strings such as
+``"granular.pipeline.simulation:run_settle"`` (the table is
+:data:`granular.pipeline.params.STAGE_CODE`). :func:`fingerprint` follows, in the package's
+sources (read, never imported), every module-level function, class and constant an entry
+refers to, in its own module and through the names it imports from other modules of the
+package, and so on: the stage's code at the granularity of top-level definitions. So a
+change to ``analysis.stress.particle_moments`` changes the fingerprints of compaction,
+spheres, field, tables and the figures drawn from them, but not that of settling (which
+never calls it); a change to one figure's function changes that figure's fingerprint only.
+Each definition is hashed by its syntax tree with docstrings left out: comments,
+docstrings and formatting change no fingerprint. Names from outside the package (numpy,
+numba, xarray) are not followed: their versions are the environment's.
+
+A fingerprint is 16 hex digits. :func:`commit` is the checkout's commit (``+dirty`` when
+tracked files differ from it), or None when the package does not run from a git checkout.
+"""
+
+import ast
+import hashlib
+import subprocess
+from functools import lru_cache
+from pathlib import Path
+from typing import NamedTuple
+
+PACKAGE = Path(__file__).resolve().parents[1]
+"""The package folder whose sources are fingerprinted (``granular/``)."""
+
+
+class Code(NamedTuple):
+    """The code of a stage: its name (``key``, e.g. ``"settle"`` or ``"figure:reactions"``),
+    the :func:`fingerprint` of its entry points and the checkout's :func:`commit` (None
+    outside a checkout). Files record them as ``granular_code_of``, ``granular_code`` and
+    ``granular_commit``."""
+    key: str
+    fingerprint: str
+    commit: object
+
+
+def code(key, entries, root=PACKAGE):
+    """The :class:`Code` named ``key`` of the entry points ``entries``."""
+    return Code(key, fingerprint(*entries, root=root), commit(root))
+
+
+class _Module:
+    """A module's top-level definitions (name -> syntax nodes) and its imports (local name
+    -> ``(module, attribute or None)``), from its source."""
+
+    def __init__(self, name, path, modules):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        self.name = name
+        self.package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        self.defs = {}
+        self.imports = {}
+        self.hashes = {}         # name -> digest of its definitions (filled when first asked)
+        for node in tree.body:
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                self.defs.setdefault(node.name, []).append(node)
+            elif isinstance(node, (ast.Assign, ast.AnnAssign, ast.AugAssign)):
+                targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+                for t in targets:
+                    for n in ast.walk(t):
+                        if isinstance(n, ast.Name):
+                            self.defs.setdefault(n.id, []).append(node)
+        for node in ast.walk(tree):              # imports anywhere, functions' own included
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                self._import(node, modules)
+
+    def _import(self, node, modules):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name.split(".")[0] == PACKAGE.name:
+                    self.imports[a.asname or a.name.split(".")[0]] = (a.name, None)
+            return
+        if node.level:
+            base = self.package.split(".")
+            base = base[:len(base) - (node.level - 1)]
+            source = ".".join(base + ([node.module] if node.module else []))
+        else:
+            source = node.module or ""
+        if source.split(".")[0] != PACKAGE.name:
+            return
+        for a in node.names:
+            sub = f"{source}.{a.name}"
+            # `from . import stress` names a module; `from .stress import eq1` a definition
+            self.imports[a.asname or a.name] = (sub, None) if sub in modules else (source, a.name)
+
+
+def _signature(root):
+    """``(path, mtime, size)`` of every source under ``root``: the cache key that makes an
+    edited source be read again."""
+    return tuple((str(p), st.st_mtime_ns, st.st_size)
+                 for p in sorted(Path(root).rglob("*.py")) for st in (p.stat(),))
+
+
+def _modules(root):
+    """``{module name: _Module}`` of every module under the package folder ``root``."""
+    return _parsed(str(root), _signature(root))
+
+
+@lru_cache(maxsize=8)
+def _parsed(root, signature):
+    root = Path(root)
+    paths = {}
+    for path in sorted(root.rglob("*.py")):
+        parts = list(path.relative_to(root.parent).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts.pop()
+        paths[".".join(parts)] = path
+    return {name: _Module(name, path, paths) for name, path in paths.items()}
+
+
+def _strip_docstrings(node):
+    """A copy of ``node`` without the docstrings of its functions, classes and module."""
+    node = ast.parse(ast.unparse(node))
+    for n in ast.walk(node):
+        body = getattr(n, "body", None)
+        if (isinstance(n, (ast.Module, ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef))
+                and body and isinstance(body[0], ast.Expr)
+                and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            n.body = body[1:] or [ast.Pass()]
+    return node
+
+
+def _references(nodes, module, modules):
+    """The ``(module, name)`` units the syntax ``nodes`` of ``module`` refer to."""
+    out = set()
+    for node in nodes:
+        for n in ast.walk(node):
+            if isinstance(n, ast.Attribute):
+                chain = []
+                base = n
+                while isinstance(base, ast.Attribute):
+                    chain.append(base.attr)
+                    base = base.value
+                if isinstance(base, ast.Name) and base.id in module.imports:
+                    target, attr = module.imports[base.id]
+                    if attr is None:                 # mod.sub.name: follow the submodules
+                        for name in reversed(chain):
+                            if f"{target}.{name}" in modules:
+                                target = f"{target}.{name}"
+                            else:
+                                out.add((target, name))
+                                break
+            elif isinstance(n, ast.Name):
+                if n.id in module.defs:
+                    out.add((module.name, n.id))
+                elif n.id in module.imports:
+                    target, attr = module.imports[n.id]
+                    if attr is not None:
+                        out.add((target, attr))
+    return out
+
+
+def units(*entries, root=PACKAGE):
+    """The definitions the entry points depend on: sorted ``(module, name)`` pairs."""
+    modules = _modules(root)
+    todo, seen = [], set()
+    for entry in entries:
+        module, _, name = entry.partition(":")
+        if module not in modules or name not in modules[module].defs:
+            raise KeyError(f"no definition {entry!r} in the sources of {root}")
+        todo.append((module, name))
+    while todo:
+        unit = todo.pop()
+        if unit in seen:
+            continue
+        seen.add(unit)
+        module = modules.get(unit[0])
+        if module is None or unit[1] not in module.defs:
+            continue                         # a re-exported or dynamic name: nothing to hash
+        todo.extend(_references(module.defs[unit[1]], module, modules) - seen)
+    return sorted(u for u in seen if u[0] in modules and u[1] in modules[u[0]].defs)
+
+
+def fingerprint(*entries, root=PACKAGE):
+    """16 hex digits of the SHA-256 of the definitions the entry points depend on
+    (:func:`units`), each by its syntax tree without docstrings."""
+    return _fingerprint(entries, str(root), _signature(root))
+
+
+@lru_cache(maxsize=256)
+def _fingerprint(entries, root, signature):
+    modules = _modules(root)
+    h = hashlib.sha256()
+    for module, name in units(*entries, root=Path(root)):
+        h.update(f"{module}:{name}\n".encode())
+        h.update(_unit_hash(modules[module], name))
+    return h.hexdigest()[:16]
+
+
+def _unit_hash(module, name):
+    if name not in module.hashes:
+        h = hashlib.sha256()
+        for node in module.defs[name]:
+            h.update(ast.dump(_strip_docstrings(node)).encode())
+        module.hashes[name] = h.digest()
+    return module.hashes[name]
+
+
+@lru_cache(maxsize=1)
+def commit(root=PACKAGE):
+    """The git commit the package's checkout is at, ``+dirty`` when tracked files have
+    changes; None outside a git checkout (an installed wheel) or without git."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
+                              text=True, timeout=10)
+        if head.returncode != 0:
+            return None
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=root, capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head.stdout.strip()[:12] + ("+dirty" if dirty.stdout.strip() else "")
