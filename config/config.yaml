@@ -18,16 +18,20 @@ base:
 
 # Named scenes: `scene` overrides the base; `outputs` lists what the scene wants (the DAG holds
 # only the rules these need): initial, settled, compaction, spheres, field, figures, vtp;
-# `reference` names the paper's case (workflow/data/paper_values.yaml) for the tables.
+# `reference` names the paper's case (workflow/data/paper_values.yaml) for the tables;
+# `seeds` realisations (its own seed and the next ones) give the table its spread, the
+# figures are drawn from the first.
 scenes:
   paper_mu0:
     scene: {contact: {friction: 0.0}}
     outputs: [figures, vtp]
     reference: mu0
+    seeds: 8
   paper_mu0.3:
     scene: {contact: {friction: 0.3}}
     outputs: [figures, vtp]
     reference: mu0.3
+    seeds: 8
 
 # Sweeps: every combination of friction, count and seed is a case under results/sweeps/{name}/.
 # Count changes at fixed box and total mass; radii and generation cell scale by
@@ -36,7 +40,7 @@ sweeps:
   default:
     friction: [0.0, 0.1, 0.3, 0.5]
     count: [1980, 4000, 8000]
-    seeds: [1]
+    seeds: [1, 2, 3]
     keep_radii: false
     scene: {}
 
@@ -52,3 +56,22 @@ analysis:
     radius: 0.15        # m: about 60 particles a sphere (0.1 m: 18, too noisy for sigma_1 directions)
   field:
     spacing: 0.02       # m
+
+# the studies (defaults: workflow/schemas/config.schema.yaml); the sensitivity study varies
+# what the paper leaves open, each variant on the first `seeds` of the table scenes' ensembles:
+# the box at the same area, the settling threshold (judged on the translational energy, as
+# LIGGGHTS' compute ke, since a caged frictional particle may keep spinning), and the
+# representative spheres' radius
+studies:
+  sensitivity:
+    seeds: 4
+    variants:
+      - {name: box_0.6x0.7, scene: {box: {upper: [0.6, 0.7, null]}}}
+      - {name: box_0.648x0.648, scene: {box: {upper: [0.648, 0.648, null]}}}
+      - name: settle_1e-3J_translational
+        scene: {settle: {kinetic_energy_threshold: 1.0e-3, energy: translational}}
+      - name: settle_1e-4J_translational
+        scene: {settle: {kinetic_energy_threshold: 1.0e-4, energy: translational}}
+      - name: settle_1e-5J_translational
+        scene: {settle: {kinetic_energy_threshold: 1.0e-5, energy: translational}}
+    sphere_radii: [0.1, 0.2]     # m, against analysis.spheres.radius

@@ -18,6 +18,7 @@ scenes:
       contact: {friction: 0.0}
     outputs: [figures, vtp]
     reference: mu0
+    seeds: 3
   smoke_mu0.3:
     <<: *smoke
     scene:
@@ -53,6 +54,13 @@ analysis:
 
 # the studies, shortened
 studies:
+  sensitivity:
+    seeds: 2
+    variants:
+      - {name: box_0.2x0.3, scene: {box: {upper: [0.2, 0.3, null]}}}
+      - name: settle_2.5e-5J_translational
+        scene: {settle: {kinetic_energy_threshold: 2.5e-5, energy: translational}}
+    sphere_radii: [0.08]
   analytic: {repeat: 1}
   compaction: {duration: 0.05}
   stability: {duration: 0.1}

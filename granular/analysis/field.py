@@ -41,11 +41,13 @@ eigenspace but the basis within it is whatever LAPACK returns.
 
 :func:`stress_field` applies both to a lattice of sphere stresses, giving the arrays of
 ``field.nc`` (its dataset: :func:`granular.io.datasets.field_dataset`); :func:`grid_for_box`
-makes the grid, wall to wall.
+makes the grid, wall to wall; :func:`field_quantities` sums up what a field shows.
 """
 
 import numpy as np
 from scipy.interpolate import make_interp_spline
+
+from . import spheres, stress
 
 AXES = ["x", "y", "z"]
 
@@ -164,3 +166,33 @@ def grid_for_box(lower, upper, spacing):
         raise ValueError("spacing must be positive")
     return tuple(np.linspace(a, b, max(2, int(np.rint((b - a) / d)) + 1))
                  for a, b, d in zip(lo, hi, h))
+
+
+
+def field_quantities(field):
+    """The :data:`granular.analysis.quantities.FIELD_QUANTITIES` of a field (a dict of :func:`stress_field`, or
+    ``field.nc``): on the mid-section, the mean of σ_33 (Pa), the slope of its row means
+    against height z (Pa/m, positive where compression grows with depth), its RMS about the
+    row means (Pa) and the mean angle between the σ_1 direction and the vertical (degrees)."""
+    y = np.asarray(field["y"], dtype=float)
+    z = np.asarray(field["z"], dtype=float)
+    iy = int(np.argmin(np.abs(y - 0.5 * (y.min() + y.max()))))
+    s33 = np.asarray(field["stress"], dtype=float)[:, iy, :, 2, 2]        # (x, z)
+    rows = s33.mean(axis=0)
+    n1 = np.asarray(field["principal_direction"], dtype=float)[:, iy, :, :, 0]
+    tilt = np.degrees(np.arccos(np.clip(np.abs(n1[..., 2]), 0.0, 1.0)))
+    return {"field_sigma33_mean": float(s33.mean()),
+            "field_sigma33_gradient": float(np.polyfit(z, rows, 1)[0]),
+            "field_sigma33_roughness": float(np.sqrt(((s33 - rows) ** 2).mean())),
+            "field_sigma1_tilt": float(tilt.mean())}
+
+
+def state_field(state, spacing, radius, grid_spacing):
+    """The :func:`stress_field` of a state (dict as :func:`granular.analysis.stress.eq1`
+    takes) from its representative spheres of ``radius`` (m) on a lattice of ``spacing`` (m),
+    on a grid of about ``grid_spacing`` (m) from wall to wall: what ``spheres.nc`` and
+    ``field.nc`` hold, in memory."""
+    axes, index, _, measured = spheres.lattice(state, spacing, radius)
+    lower, upper = stress.box_bounds(state)
+    return stress_field(*axes, spheres.lattice_values(axes, index, measured["stress"]),
+                        *grid_for_box(lower, upper, grid_spacing))

@@ -104,3 +104,12 @@ def lattice(state, spacing, radius):
                      axis=-1).reshape(-1, 3)
     centres = np.column_stack([axes[d][index[:, d]] for d in range(3)])
     return axes, index, centres, measure(state, centres, radius, lower, upper)
+
+
+def lattice_values(axes, index, values):
+    """The per-sphere ``values`` (M, ...) of :func:`lattice` on its grid, shape
+    ``(nx, ny, nz, ...)``."""
+    values = np.asarray(values)
+    grid = np.zeros(tuple(len(a) for a in axes) + values.shape[1:])
+    grid[index[:, 0], index[:, 1], index[:, 2]] = values
+    return grid

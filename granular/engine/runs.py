@@ -66,15 +66,16 @@ def _resume(scene, checkpoint):
 class SettleResult:
     state: dict                 # the settled state (full_state)
     time: np.ndarray            # sample times (s)
-    kinetic_energy: np.ndarray  # J at each sample
+    kinetic_energy: np.ndarray  # J at each sample, translation and rotation
+    translational_energy: np.ndarray  # J at each sample, translation only
     snapshots: dict             # requested time -> (actual time, positions (N,3))
     dt: float
 
 
 def settle(scene, particles=None, progress_every=5.0, checkpoint=None):
-    """Stage 1: settle under gravity until the kinetic energy stays below
-    ``settle.kinetic_energy_threshold`` for a trailing ``settle.window`` (s), and not before
-    the last requested snapshot time.
+    """Stage 1: settle under gravity until the kinetic energy (``settle.energy``: total or
+    translational) stays below ``settle.kinetic_energy_threshold`` for a trailing
+    ``settle.window`` (s), and not before the last requested snapshot time.
 
     Judging over a window matters: a lightly damped frictionless packing keeps a slowly
     decaying bounce whose kinetic energy passes through near-zero twice a period.
@@ -87,30 +88,33 @@ def settle(scene, particles=None, progress_every=5.0, checkpoint=None):
     resumed = _resume(scene, checkpoint)
     if resumed is not None:
         eng, saved = resumed
-        times, kes = list(saved["time"]), list(saved["ke"])
+        times, kes, trans = list(saved["time"]), list(saved["ke"]), list(saved["ke_trans"])
         snaps = {float(t): (float(at), p) for t, at, p in
                  zip(saved["snap_req"], saved["snap_time"], saved["snap_pos"])}
     else:
         particles = generate.particles(scene) if particles is None else particles
         eng = Engine(scene, particles, align=s.sample_interval)
-        times, kes = [0.0], [eng.ke]
+        times, kes, trans = [0.0], [eng.ke], [_translational(eng)]
         snaps = {t: (0.0, eng.particles.pos.copy()) for t in pending if t <= 0.0}
     win = max(1, int(round(s.window / s.sample_interval)))
     prog = Progress("settle", eng.n, s.max_time, progress_every)
 
+    judged = trans if s.energy == "translational" else kes
+
     def settled():
-        return len(kes) > win and max(kes[-win - 1:]) < s.kinetic_energy_threshold
+        return len(judged) > win and max(judged[-win - 1:]) < s.kinetic_energy_threshold
 
     def on_sample(e):
         times.append(e.time)
         kes.append(e.ke)
+        trans.append(_translational(e))
         for t in [t for t in pending if t not in snaps and e.time >= t - 0.5 * e.dt]:
             snaps[t] = (e.time, e.particles.pos.copy())
         done = e.time >= max(s.window, *pending, 0.0) - 0.5 * e.dt and settled()
         if not done and checkpoint is not None and checkpoint.due(e.time, e.dt):
             req = sorted(snaps)
             checkpoint.save(e.snapshot(), {
-                "time": times, "ke": kes, "snap_req": np.array(req, float),
+                "time": times, "ke": kes, "ke_trans": trans, "snap_req": np.array(req, float),
                 "snap_time": np.array([snaps[t][0] for t in req], float),
                 "snap_pos": np.array([snaps[t][1] for t in req], float).reshape(len(req), e.n, 3)},
                 e.time)
@@ -120,12 +124,22 @@ def settle(scene, particles=None, progress_every=5.0, checkpoint=None):
     prog.update(eng.time, eng.step, eng.ke, force=True)
     if not settled():
         raise SettleError(
-            f"settling did not finish: after settle.max_time = {s.max_time:g} s the kinetic "
-            f"energy over the last settle.window = {s.window:g} s peaks at "
-            f"{max(kes[-win - 1:]):.4g} J, above settle.kinetic_energy_threshold = "
-            f"{s.kinetic_energy_threshold:g} J. Raise max_time or the threshold.",
+            f"settling did not finish: after settle.max_time = {s.max_time:g} s the {s.energy} "
+            f"kinetic energy over the last settle.window = {s.window:g} s peaks at "
+            f"{max(judged[-win - 1:]):.4g} J, above settle.kinetic_energy_threshold = "
+            f"{s.kinetic_energy_threshold:g} J. Raise max_time or the threshold"
+            + (" (or judge the translational energy, settle.energy: a caged particle spinning "
+               "about its contact normals keeps its rotational energy)"
+               if s.energy == "total" else "") + ".",
             eng.full_state())
-    return SettleResult(eng.full_state(), np.array(times), np.array(kes), snaps, eng.dt)
+    return SettleResult(eng.full_state(), np.array(times), np.array(kes), np.array(trans),
+                        snaps, eng.dt)
+
+
+def _translational(eng):
+    """Translational kinetic energy (J) of the engine's particles."""
+    p = eng.particles
+    return 0.5 * float(np.dot(p.mass, np.einsum("ij,ij->i", p.vel, p.vel)))
 
 
 @dataclass

@@ -12,7 +12,8 @@ The datasets: a state (:func:`state_dataset`, read back by :func:`state_from_dat
 ``settled.nc`` (:func:`settle_dataset`), ``compaction.nc`` (:func:`compaction_dataset`), a
 trajectory (:func:`trajectory_dataset`), ``spheres.nc`` (:func:`spheres_dataset`),
 ``field.nc`` (:func:`field_dataset`), a sweep's ``summary.nc``
-(:func:`sweep_summary_dataset`) and ``paper_reference.nc`` (:func:`paper_reference_dataset`).
+(:func:`sweep_summary_dataset`), ``paper_reference.nc`` (:func:`paper_reference_dataset`) and
+the table's ``stress_ensemble.nc`` (:func:`ensemble_dataset`).
 
 Every file carries the global attributes ``Conventions``, ``title``, ``granular_version``,
 ``dataset_id`` (hash of the stage's parameters, its parents' ids and the code version),
@@ -33,6 +34,8 @@ import xarray as xr
 
 from .. import __version__
 from ..analysis import stress
+from ..analysis import tables
+from ..analysis.quantities import QUANTITIES
 from ..analysis.tables import PAPER_VALUES
 from ..model.scene import WALL_LABELS
 
@@ -93,9 +96,11 @@ def state_from_dataset(ds):
 
 
 def settle_dataset(result):
-    """``settled.nc``: the settled state, the kinetic-energy history and the snapshots."""
+    """``settled.nc``: the settled state, the kinetic-energy histories (total and
+    translational) and the snapshots."""
     ds = state_dataset(result.state)
     ds["kinetic_energy"] = variable("kinetic_energy", result.kinetic_energy)
+    ds["translational_energy"] = variable("translational_energy", result.translational_energy)
     ds = ds.assign_coords(time=variable("time", result.time, dataset="settle"))
     req = sorted(result.snapshots)
     ds = ds.assign_coords(snapshot=variable("snapshot", np.array(req, dtype=float)))
@@ -289,6 +294,32 @@ def sweep_summary_dataset(summary, friction, count, seed):
                       coords={**variables("sweep", {"friction": friction, "count": count,
                                                     "seed": seed}),
                               "i": AXES, "j": AXES})
+
+
+def ensemble_dataset(members, reference):
+    """``tables/stress_ensemble.nc``: the table's quantities
+    (:data:`granular.analysis.tables.QUANTITIES`, SI units) of every member of each scene's
+    ensemble, over the dimensions ``scene`` and ``seed`` (NaN where a scene has fewer
+    seeds), and the paper's values ``paper_<quantity>(scene)`` (NaN where it gives none).
+    ``members`` maps a scene name to ``(reference case or None, {seed: quantities})`` with
+    the quantities of :func:`granular.analysis.tables.quantities`; ``reference`` is
+    ``paper_reference.nc``."""
+    scenes = list(members)
+    seeds = sorted({s for _, by_seed in members.values() for s in by_seed})
+    data = {}
+    for q in QUANTITIES:
+        grid = np.full((len(scenes), len(seeds)), np.nan)
+        for a, name in enumerate(scenes):
+            for seed, values in members[name][1].items():
+                grid[a, seeds.index(seed)] = values[q.name]
+        data[q.name] = grid
+        data[f"paper_{q.name}"] = [tables.paper_value(reference, members[n][0], q.name)
+                                   for n in scenes]
+    data["reference"] = np.array([members[n][0] or "" for n in scenes], dtype=object)
+    data["members"] = np.array([len(members[n][1]) for n in scenes])
+    return xr.Dataset(variables("ensemble", data),
+                      coords=variables("ensemble", {"scene": np.array(scenes, dtype=object),
+                                                    "seed": np.array(seeds)}))
 
 
 def paper_reference_dataset(values):

@@ -10,7 +10,8 @@ Keys are the variable names in the files. A name that means different things in 
 datasets has no bare key, only one ``section:name`` key per meaning; a writer names its
 section (``dataset="field"``) and :func:`entry` looks up ``section:name`` first, then
 ``name``. The sections are ``state``, ``settle``, ``compaction``, ``trajectory``,
-``spheres``, ``field``, ``sweep``, ``paper``, ``analytic`` and ``stability``. The dims are
+``spheres``, ``field``, ``sweep``, ``paper``, ``ensemble``, ``sensitivity``, ``analytic``
+and ``stability``. The dims are
 those of the first dataset that has the variable; a dataset that stacks it along another
 dimension (trajectory frames over ``time``, study rows over ``run``) passes its own dims.
 """
@@ -19,6 +20,8 @@ from typing import NamedTuple
 
 import numpy as np
 import xarray as xr
+
+from ..analysis.quantities import FIELD_QUANTITIES, QUANTITIES
 
 
 class Entry(NamedTuple):
@@ -51,6 +54,7 @@ VARIABLES = {
     # -- settle: settled.nc (also kinetic_energy and dt, shared with compaction.nc)
     "settle:time": Entry(("time",), "s", "settling time"),
     "kinetic_energy": Entry(("time",), "J", "kinetic energy"),
+    "translational_energy": Entry(("time",), "J", "kinetic energy of translation"),
     "snapshot": Entry(("snapshot",), "s", "requested time"),
     "snapshot_time": Entry(("snapshot",), "s", "time of the snapshot"),
     "snapshot_position": Entry(("snapshot", "particle", "i"), "m",
@@ -67,7 +71,7 @@ VARIABLES = {
     "compaction:stress_eq1": Entry(("time", "i", "j"), "Pa",
                                    "stress tensor by volume averaging of contact forces (Eq. 1)"),
     "stress_eq2": Entry(("time", "i"), "Pa", "normal stresses from mean wall reactions (Eq. 2)"),
-    "equilibrium_error": Entry(
+    "compaction:equilibrium_error": Entry(
         ("time",), "1", "vertical imbalance of all wall reactions and the weight, over the weight"),
     "compaction:lateral_weight_fraction": Entry(
         ("time",), "1", "fraction of the weight carried by the lateral walls"),
@@ -118,25 +122,25 @@ VARIABLES = {
     "normal_anisotropy": Entry(("case",), "1", "normal-stress anisotropy of Eq. 1"),
     "stress_ratio": Entry(("case",), "1", "lateral to vertical normal stress ratio (Eq. 1)"),
     "sweep:lateral_weight_fraction": Entry(("case",), "1", "weight fraction on the lateral walls"),
-    "solid_fraction": Entry(("case",), "1", "solid fraction at the start of compaction"),
+    "sweep:solid_fraction": Entry(("case",), "1", "solid fraction at the start of compaction"),
     "sweep:stress_eq1": Entry(("case", "i", "j"), "Pa", "Eq. 1 stress at the end of compaction"),
     "friction": Entry(("case",), "1", "friction coefficient"),
     "count": Entry(("case",), "1", "particle count N"),
-    "seed": Entry(("case",), "1", "generator seed"),
+    "sweep:seed": Entry(("case",), "1", "generator seed"),
 
     # -- paper: paper_reference.nc, the values the paper reports (friction as above)
     "paper:stress_eq1": Entry(("case", "i", "j"), "Pa", "paper: Eq. 1 stress tensor at t = 1 s"),
     "paper:vertical_strain": Entry(("case",), "1", "paper: vertical strain at t = 1 s"),
     "eq1_eq2_difference_max": Entry(("case",), "1", "paper: largest Eq. 1 - Eq. 2 difference"),
-    "equilibrium_error_min": Entry(("case",), "1", "paper: smallest equilibrium error"),
-    "equilibrium_error_max": Entry(("case",), "1", "paper: largest equilibrium error"),
+    "paper:equilibrium_error_min": Entry(("case",), "1", "paper: smallest equilibrium error"),
+    "paper:equilibrium_error_max": Entry(("case",), "1", "paper: largest equilibrium error"),
     "paper:lateral_weight_fraction": Entry(("case",), "1",
                                            "paper: weight fraction on the lateral walls"),
 
     # -- analytic: the error-against-run-time study's rows (analytic.nc, compaction_dt.nc;
     #    dt as above, over run) ...
     "analytic:case": Entry(("run",), "", "case of the study"),
-    "quantity": Entry(("run",), "", "measured quantity"),
+    "analytic:quantity": Entry(("run",), "", "measured quantity"),
     "scheme": Entry(("run",), "", "integration scheme"),
     "dt_fraction": Entry(("run",), "1",
                          "time step over the case's contact period (integrator.dt_fraction)"),
@@ -175,6 +179,17 @@ VARIABLES = {
     "recommendation_set_by": Entry(("scheme_name",), "", "case/quantity that sets it"),
     "default_dt_fraction": Entry(("scheme_name",), "1",
                                  "dt_fraction of dt: auto when the scene gives none"),
+
+    # -- the same study's summary: the table's ensembles' spread of sigma_33, by compaction case
+    "spread_case": Entry(("spread_case",), "", "compaction case of the study"),
+    "spread_scene": Entry(("spread_case",), "", "scene whose ensemble gives the spread"),
+    "spread_members": Entry(("spread_case",), "1", "members (seeds) of that ensemble"),
+    "spread_sigma33_mean": Entry(("spread_case",), "Pa",
+                                 "ensemble mean of Eq. 1's s_zz at t = 1 s of compaction"),
+    "spread_sigma33_std": Entry(("spread_case",), "Pa",
+                                "ensemble standard deviation of Eq. 1's s_zz at t = 1 s"),
+    "spread_relative": Entry(("spread_case",), "1",
+                             "ensemble standard deviation over the mean's magnitude"),
 
     # -- stability: the stability suite's records (stability_cases.nc, deep_column.nc)
     "group": Entry(("case",), "", "group of the case"),
@@ -219,6 +234,32 @@ VARIABLES = {
     "lastgood_written": Entry(("case",), "1", "1 when the forced run kept its last good state"),
     "lastgood_finite": Entry(("case",), "1",
                              "1 when the kept last good state is finite throughout"),
+
+    # -- ensemble: tables/stress_ensemble.nc, the table's quantities of every member
+    "ensemble:scene": Entry(("scene",), "", "scene whose seeds the ensemble holds"),
+    "ensemble:seed": Entry(("seed",), "1", "generator seed of the member"),
+    "reference": Entry(("scene",), "", "the paper's case the scene is compared with"),
+    "members": Entry(("scene",), "1", "number of members (seeds) of the scene"),
+    **{f"ensemble:{q.name}": Entry(("scene", "seed"), q.units, q.long_name)
+       for q in QUANTITIES},
+    **{f"ensemble:paper_{q.name}": Entry(("scene",), q.units, f"paper: {q.long_name}")
+       for q in QUANTITIES},
+
+    # -- sensitivity: studies/sensitivity.nc, the runs' quantities and the variants' shifts
+    "variant": Entry(("variant",), "", "variant (baseline: the scene's ensemble)"),
+    "variant_kind": Entry(("variant",), "", "what the variant changes"),
+    "variant_description": Entry(("variant",), "", "the variant's settings"),
+    "sensitivity:scene": Entry(("scene",), "", "scene the variants change"),
+    "sensitivity:seed": Entry(("seed",), "1", "generator seed of the run"),
+    "sensitivity:quantity": Entry(("quantity",), "", "quantity compared"),
+    **{f"sensitivity:{q.name}": Entry(("variant", "scene", "seed"), q.units, q.long_name)
+       for q in QUANTITIES + FIELD_QUANTITIES},
+    "shift": Entry(("variant", "scene", "quantity"), "1",
+                   "mean change from the baseline over the same seeds, in standard "
+                   "deviations of the baseline ensemble"),
+    "shift_se": Entry(("variant", "scene", "quantity"), "1", "standard error of the shift"),
+    "settle_threshold": Entry(("variant", "scene"), "J", "settling kinetic-energy threshold"),
+    "settle_energy": Entry(("variant", "scene"), "", "energy the settling judged"),
 
     # -- paraview: point arrays of a particles .vtp that no dataset has (radius, velocity,
     #    angular_velocity and mass as in the state)

@@ -171,15 +171,17 @@ class Integrator:
 
 @dataclass(frozen=True)
 class Settle:
-    """Settling under gravity: settled when the kinetic energy stays below
-    kinetic_energy_threshold (J) over the trailing window (s); gives up after max_time (s);
-    samples every sample_interval (s); snapshots at snapshot_times (s)."""
+    """Settling under gravity: settled when the kinetic energy (``energy``: "total", of
+    translation and rotation, or "translational") stays below kinetic_energy_threshold (J)
+    over the trailing window (s); gives up after max_time (s); samples every
+    sample_interval (s); snapshots at snapshot_times (s)."""
 
     kinetic_energy_threshold: float
     window: float
     max_time: float
     sample_interval: float
     snapshot_times: tuple[float, ...]
+    energy: str = "total"
 
 
 @dataclass(frozen=True)
@@ -450,6 +452,7 @@ def _build(d: dict) -> Scene:
             max_time=float(s["max_time"]),
             sample_interval=float(s["sample_interval"]),
             snapshot_times=tuple(map(float, s["snapshot_times"])),
+            energy=s["energy"],
         ),
         compact=Compact(k["wall"], float(k["velocity"]), float(k["duration"]), float(k["sample_interval"])),
         guard=Guard(float(d["guard"]["max_overlap_fraction"]), _opt(d["guard"]["max_energy_jump"])),

@@ -230,6 +230,13 @@ properties:
         type: number
         exclusiveMinimum: 0
         default: 1.0e-3
+      energy:
+        description: >-
+          the settling energy must be total (translation + rotation) or translational (as
+          LIGGGHTS' compute ke; a caged particle spinning about its contact normals keeps its
+          rotational energy, since no torque damps that spin)
+        enum: [total, translational]
+        default: total
       window:
         description: the settling window (s) must be a number > 0
         type: number

@@ -1,14 +1,15 @@
 """The stages that analyse, as file-to-file steps: representative spheres, the stress field,
-sweep summaries, the paper's values and its comparison table. None of them imports the
-engine or numba (a test reads the imports), so their jobs start quickly."""
+sweep summaries, the paper's values and its comparison table over ensembles. None of them
+imports the engine or numba (a test reads the imports), so their jobs start quickly."""
 
 import os
 
-import numpy as np
 import yaml
 
 from ..analysis import field, spheres, stress, sweeps, tables
 from ..io import datasets
+from ..plots.style import drawn_by
+from ..plots.tables import stress_ensemble
 from .params import stage_code
 
 
@@ -34,9 +35,7 @@ def run_field(spheres_file, out, spacing):
     of about ``spacing`` (m) from wall to wall, with principal stresses and directions."""
     ds = datasets.open_dataset(spheres_file, "spheres")
     axes = [ds[f"lattice_{a}"].values for a in "xyz"]
-    lattice = np.zeros(tuple(len(a) for a in axes) + (3, 3))
-    ix = ds["lattice_index"].values
-    lattice[ix[:, 0], ix[:, 1], ix[:, 2]] = ds["stress"].values
+    lattice = spheres.lattice_values(axes, ds["lattice_index"].values, ds["stress"].values)
     grid = field.grid_for_box(ds["box_lower"].values, ds["box_upper"].values, spacing)
     out_ds = datasets.field_dataset(field.stress_field(*axes, lattice, *grid))
     return datasets.write(out_ds, out, "field", {"spacing": spacing},
@@ -65,13 +64,31 @@ def run_paper_reference(values_yaml, out):
                           code=stage_code("paper-reference"))
 
 
-def run_stress_table(scenes, reference_file, out_csv, out_md):
-    """Write the paper's comparison table (csv and Markdown); ``scenes`` maps a scene name to
-    ``(compaction file, reference case)``."""
+def run_stress_table(scenes, reference_file, out_nc, out_csv, out_md, out_png, at=1.0):
+    """Write the paper's table over ensembles: ``tables/stress_ensemble.nc`` (every member's
+    quantities and the paper's values), then from it the csv, the Markdown and the figure.
+    ``scenes`` maps a scene name to ``(reference case or None, {seed: compaction file})``;
+    quantities are taken at ``at`` s of compaction (:func:`granular.analysis.tables.quantities`)."""
     ref = datasets.open_dataset(reference_file, "paper-reference")
-    table = tables.stress_table({name: (datasets.open_dataset(f, "compact"), case)
-                                 for name, (f, case) in scenes.items()}, ref)
+    members, parents = {}, [ref.attrs["dataset_id"]]
+    for name, (case, files) in scenes.items():
+        by_seed = {}
+        for seed, f in files.items():
+            ds = datasets.open_dataset(f, "compact")
+            parents.append(ds.attrs["dataset_id"])
+            by_seed[int(seed)] = tables.quantities(ds, at)
+        members[name] = (case, by_seed)
+    params = {"at": at, "scenes": {n: {"reference": c, "seeds": sorted(int(s) for s in f)}
+                                   for n, (c, f) in scenes.items()}}
+    datasets.write(datasets.ensemble_dataset(members, ref), out_nc, "stress-table", params,
+                   parents, title="the paper's table: ensembles of realisations",
+                   code=stage_code("stress-table"))
+    written = datasets.open_dataset(out_nc, "stress-table")
+    table = tables.statistics(written)
     with datasets.atomic_path(out_csv) as tmp:
         table.to_csv(tmp, index=False, float_format="%.6g")
     with datasets.atomic_path(out_md) as tmp, open(tmp, "w", encoding="utf-8") as fh:
         fh.write(tables.markdown(table))
+    with drawn_by(stage_code("stress-table")):
+        stress_ensemble(written, out_png)
+    return written

@@ -48,6 +48,7 @@ STAGE_CODE = {
     "study-stability-cases": ("granular.studies.stability.stages:run_suite",),
     "study-deep-column": ("granular.studies.stability.stages:run_column",),
     "study-stability-table": ("granular.studies.stability.stages:run_table",),
+    "study-sensitivity": ("granular.studies.sensitivity.stages:run_sensitivity",),
 }
 """The code of each stage, by its entry points (``"module:function"``): what its fingerprint
 follows (:mod:`granular.io.provenance`). A paper figure's is :func:`figure_code`'s."""

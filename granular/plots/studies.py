@@ -1,14 +1,20 @@
-"""Figures of the numerical studies: error against run time of the two integrators.
+"""Figures of the numerical studies: error against run time of the two integrators, and the
+sensitivity of the paper's table to the inputs the paper leaves open.
 
-Units: run times s, errors relative (1). Every number drawn comes from the study's summary
-dataset (:func:`granular.studies.error_vs_runtime.summary.summarise`), its settings included
-(the target accuracy, the round-off floor, the fitted range, the largest step).
+Units: run times s, errors relative (1), shifts in standard deviations of an ensemble (1).
+Every number drawn comes from the study's dataset
+(:func:`granular.studies.error_vs_runtime.summary.summarise`,
+:func:`granular.studies.sensitivity.summary.sensitivity_dataset`), its settings included
+(the target accuracy, the round-off floor, the fitted range, the largest step; the
+significance of a shift).
 """
 
 import numpy as np
 from matplotlib import ticker
 from matplotlib.lines import Line2D
 
+from ..analysis.quantities import FIELD_QUANTITIES, QUANTITIES
+from ..analysis.tables import summary
 from . import style as F
 from .style import plt
 
@@ -140,5 +146,84 @@ def error_vs_runtime(summary, out):
                 "at half the finest dt.",
                 transform=axes[len(cases)].transAxes, va="top", fontsize=6.5, linespacing=1.3)
             F._save(fig, out, F._sources(summary))
+        finally:
+            plt.close(fig)
+
+
+SHIFT_LIMIT = 4.0
+"""Shifts (in ensemble standard deviations) beyond this take the colour map's end colour."""
+
+
+def sensitivity(ds, out):
+    """The sensitivity study (``sensitivity.nc``): per scene a panel of every quantity's
+    shift under each variant (colour and number, in standard deviations of the ensemble;
+    grey where within two standard errors of zero), and per frictional scene the lateral
+    walls' share of the weight against the settling threshold (members as dots, mean ± std).
+    Writes the PNG ``out``."""
+    quantities = QUANTITIES + FIELD_QUANTITIES
+    significant = float(ds.attrs["significant"])
+    variants = [v for v in ds["variant"].values.astype(str) if v != "baseline"]
+    scenes = ds["scene"].values.astype(str)
+    frictional = [s for s in scenes if float(ds["friction"].sel(scene=s)) > 0]
+    symbols = [q.symbol for q in quantities]
+    with plt.rc_context(F.STYLE):
+        width = 1.6 + 0.55 * len(variants) * len(scenes) + 2.4 * bool(frictional)
+        fig = plt.figure(figsize=(max(width, 5.0), 0.18 * len(symbols) + 1.6),
+                         layout="constrained")
+        try:
+            ratios = [len(variants)] * len(scenes) + [4.5] * bool(frictional)  # 0.55 in a column
+            axes = fig.subplots(1, len(ratios), squeeze=False, width_ratios=ratios).ravel()
+            image = None
+            for ax, scene in zip(axes, scenes):
+                sh = ds["shift"].sel(scene=scene).transpose("quantity", "variant")
+                se = ds["shift_se"].sel(scene=scene).transpose("quantity", "variant")
+                values = sh.sel(variant=variants).values
+                errors = se.sel(variant=variants).values
+                image = ax.imshow(np.clip(values, -SHIFT_LIMIT, SHIFT_LIMIT), cmap="RdBu_r",
+                                  vmin=-SHIFT_LIMIT, vmax=SHIFT_LIMIT, aspect="auto")
+                for (i, j), v in np.ndenumerate(values):
+                    if not np.isfinite(v):
+                        continue
+                    noise = np.isfinite(errors[i, j]) and abs(v) <= significant * errors[i, j]
+                    dark = abs(v) > 0.6 * SHIFT_LIMIT
+                    ax.text(j, i, f"{v:+.1f}", ha="center", va="center", fontsize=4.5,
+                            color="0.55" if noise else ("w" if dark else "k"))
+                ax.set_xticks(range(len(variants)), variants, rotation=60, ha="right",
+                              fontsize=5)
+                ax.set_yticks(range(len(symbols)), symbols if ax is axes[0] else [],
+                              fontsize=5)
+                ax.tick_params(length=0)
+                ax.set_title(scene)
+            if image is not None:
+                cb = fig.colorbar(image, ax=axes[:len(scenes)], shrink=0.6, aspect=30)
+                cb.set_label("shift (ensemble std)")
+            if frictional:
+                ax = axes[-1]
+                q = next(q for q in quantities if q.name == "lateral_weight_fraction")
+                ticks = set()
+                for k, scene in enumerate(frictional):
+                    for v in ["baseline"] + variants:
+                        kind = str(ds["variant_kind"].sel(variant=v).values)
+                        if kind not in ("ensemble", "scene: settle"):
+                            continue
+                        t = float(ds["settle_threshold"].sel(variant=v, scene=scene))
+                        ticks.add(t)
+                        vals = ds[q.name].sel(variant=v, scene=scene).values * q.scale
+                        s = summary(vals)
+                        judged = str(ds["settle_energy"].sel(variant=v, scene=scene).values)
+                        mk = "o" if judged == "total" else "s"
+                        ax.plot(np.full(s["n"], t), vals[np.isfinite(vals)], mk, ms=2.0,
+                                color="0.6", mfc="none" if mk == "s" else "0.6")
+                        ax.errorbar(t * 1.25, s["mean"], yerr=s["std"], fmt=mk,
+                                    color=F.COLORS[k], ms=3, capsize=1.5)
+                ax.set_xscale("log")
+                ax.set_xticks(sorted(ticks), [f"{t:.2g}" for t in sorted(ticks)])
+                ax.xaxis.set_minor_locator(ticker.NullLocator())
+                ax.set_xlim(min(ticks) / 2, max(ticks) * 2.5)
+                ax.set_xlabel("settling threshold (J)")
+                ax.set_ylabel("lateral walls' share of the weight (%)")
+                ax.set_title("; ".join(frictional) + "\nsettling judged on ○ the total, "
+                             "□ the translational energy", fontsize=6)
+            F._save(fig, out, F._sources(ds))
         finally:
             plt.close(fig)

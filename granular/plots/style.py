@@ -44,6 +44,7 @@ FIGSIZE = {
     "stress_vs_N": (3.5, 3.0),
     "walls_vs_mu": (3.5, 3.0),
     "solid_fraction_vs_mu": (3.5, 2.6),
+    "stress_ensemble": (7.2, 5.6),
 }
 """Figure sizes (width, height) in inches, by function (or sweep file) name."""
 

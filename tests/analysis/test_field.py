@@ -273,3 +273,44 @@ def test_grid_for_box_wall_to_wall():
         field.grid_for_box([0.0], [0.0], 0.1)
     with pytest.raises(ValueError):
         field.grid_for_box([0.0], [1.0], 0.0)
+
+
+# ---------------------------------------------------------------- what a field shows
+
+
+def _field_of(stress, x, y, z):
+    values, directions = field.principal(stress)
+    return {"x": x, "y": y, "z": z, "stress": stress, "principal_stress": values,
+            "principal_direction": directions}
+
+
+def test_field_quantities_of_a_hydrostatic_column():
+    """σ33 = -ρg(H - z) + s0 with weaker lateral stresses: the mid-section mean is that of the
+    linear profile, the slope ρg, no roughness about the row means, σ1 vertical."""
+    x, y, z = np.linspace(0, 0.7, 8), np.linspace(0, 0.6, 7), np.linspace(0, 1.1, 12)
+    rho_g, height = 8000.0, 1.1
+    s = np.zeros((8, 7, 12, 3, 3))
+    s[..., 2, 2] = -rho_g * (height - z) - 50.0
+    s[..., 0, 0] = s[..., 1, 1] = 0.4 * s[..., 2, 2]
+    q = field.field_quantities(_field_of(s, x, y, z))
+    assert q["field_sigma33_mean"] == pytest.approx(-rho_g * height / 2 - 50.0, rel=1e-12)
+    assert q["field_sigma33_gradient"] == pytest.approx(rho_g, rel=1e-12)
+    assert q["field_sigma33_roughness"] == pytest.approx(0.0, abs=1e-9)
+    assert q["field_sigma1_tilt"] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_field_quantities_see_a_tilted_sigma1_and_lateral_roughness():
+    """σ1 turned by 30° from the vertical about y everywhere gives a tilt of 30°; a σ33 that
+    alternates along x by ±a gives an RMS about the row means of a (mean and slope as before)."""
+    x, y, z = np.linspace(0, 0.7, 8), np.linspace(0, 0.6, 7), np.linspace(0, 1.1, 12)
+    rot = Rotation.from_euler("y", 30, degrees=True).as_matrix()
+    s = np.broadcast_to(rot @ np.diag([-100.0, -200.0, -1000.0]) @ rot.T, (8, 7, 12, 3, 3))
+    assert field.field_quantities(_field_of(s.copy(), x, y, z))["field_sigma1_tilt"] == \
+        pytest.approx(30.0, abs=1e-9)
+    s = np.zeros((8, 7, 12, 3, 3))
+    s[..., 0, 0] = s[..., 1, 1] = -1.0
+    s[..., 2, 2] = -500.0 + 25.0 * (-1.0) ** np.arange(8)[:, None, None]
+    q = field.field_quantities(_field_of(s, x, y, z))
+    assert q["field_sigma33_roughness"] == pytest.approx(25.0, rel=1e-12)
+    assert q["field_sigma33_mean"] == pytest.approx(-500.0, rel=1e-12)
+    assert q["field_sigma33_gradient"] == pytest.approx(0.0, abs=1e-9)

@@ -21,10 +21,13 @@ _PROBE = textwrap.dedent("""
     big = np.ones(2_000_000)          # 16 MiB: freeing it raises glibc's dynamic threshold
     del big
     block = np.ones(1_000_000)        # 8 MiB, touched
-    after = np.ones(1000)             # a small block behind it
+    # a small block behind it: the first ones may fill holes left earlier in the heap
+    behind = [np.ones(1000)]
+    while behind[-1].ctypes.data < block.ctypes.data and len(behind) < 1000:
+        behind.append(np.ones(1000))
     held = rss()
     del block
-    print(mapped, held - rss(), after.sum(), allocator.keep_large_arrays_mapped())
+    print(mapped, held - rss(), behind[-1].sum(), allocator.keep_large_arrays_mapped())
 """)
 
 

@@ -229,6 +229,35 @@ def test_settle_error_when_max_time_too_short():
     assert "contact_first" in last
 
 
+def _spinning_top(energy):
+    """One sphere dropped 1 mm onto the floor (frictional), spinning at 20 rad/s about the
+    vertical: its contact normal, so no contact force has a torque that damps that spin."""
+    return Scene.from_mapping({
+        "name": "top", "contact": {"friction": 0.3},
+        "particles": {"explicit": {"position": [[0.1, 0.1, 0.051]], "radius": 0.05,
+                                   "angular_velocity": [[0.0, 0.0, 20.0]]}},
+        "box": {"lower": [0.0, 0.0, 0.0], "upper": [0.2, 0.2, None]},
+        "settle": {"kinetic_energy_threshold": 1e-6, "window": 0.2, "max_time": 1.0,
+                   "snapshot_times": [], "energy": energy}})
+
+
+def test_a_spin_about_the_contact_normal_is_kept_and_the_translational_rule_ends():
+    """The spin's energy (1/5 m R^2 w^2, some 0.04 J) stays to 1e-9 while the bounce dies
+    out: judged on the total energy the settling never ends; judged on the translational
+    energy it ends as soon as the bounce has died out, with the spin unchanged."""
+    with pytest.raises(SettleError) as info:
+        runs.settle(_spinning_top("total"))
+    assert "settle.energy" in str(info.value)
+    done = runs.settle(_spinning_top("translational"))
+    st = done.state
+    spin = 0.5 * 0.4 * st["mass"][0] * 0.05 ** 2 * 20.0 ** 2
+    np.testing.assert_allclose(st["angular_velocity"][0], [0.0, 0.0, 20.0], atol=1e-9)
+    np.testing.assert_allclose(done.kinetic_energy[-1], spin + done.translational_energy[-1],
+                               rtol=1e-9)
+    assert done.translational_energy[-1] < 1e-6 < done.translational_energy.max()
+    assert done.time[-1] < 1.0
+
+
 # ----------------------------------------------------------------------- compaction
 
 

@@ -90,9 +90,12 @@ def test_initial_file_contract(files):
 
 
 def test_settled_file_contract(files):
-    """settled.nc adds kinetic_energy(time) and the snapshot positions at the requested time."""
+    """settled.nc adds kinetic_energy(time), its translational part (no larger) and the
+    snapshot positions at the requested time."""
     ds = datasets.open_dataset(files[0]["settled"])
-    check_variables(ds, {**STATE_VARS, "kinetic_energy": ("time",)})
+    check_variables(ds, {**STATE_VARS, "kinetic_energy": ("time",),
+                         "translational_energy": ("time",)})
+    assert (ds["translational_energy"] <= ds["kinetic_energy"] * (1 + 1e-12)).all()
     check_units_and_long_names(ds)
     check_labels(ds)
     assert ds["time"].dtype.kind == "f" and ds["time"].attrs["units"] == "s"
@@ -132,7 +135,7 @@ def test_table_of_variables_is_consistent():
     """The table: tuples of dimension names, UDUNITS strings (empty for text), one meaning
     per key; a name with several meanings has only section keys, in the known sections."""
     sections = {"state", "settle", "compaction", "trajectory", "spheres", "field", "sweep",
-                "paper", "analytic", "stability"}
+                "paper", "ensemble", "sensitivity", "analytic", "stability"}
     names = {}
     for key, entry in variables.VARIABLES.items():
         assert isinstance(entry.dims, tuple) and all(isinstance(d, str) for d in entry.dims)

@@ -26,7 +26,7 @@ PAPER = {
             "walls": ["x_min", "x_max", "y_min", "y_max", "z_min"]},
     "gravity": [0.0, 0.0, -9.81],
     "integrator": {"scheme": "gear5", "dt": "auto", "dt_fraction": None, "max_impact_velocity": None, "skin": None},
-    "settle": {"kinetic_energy_threshold": 1.0e-3, "window": 0.5, "max_time": 30.0, "sample_interval": 0.01,
+    "settle": {"kinetic_energy_threshold": 1.0e-3, "energy": "total", "window": 0.5, "max_time": 30.0, "sample_interval": 0.01,
                "snapshot_times": [1.0]},
     "compact": {"wall": "z_max", "velocity": -0.01, "duration": 1.0, "sample_interval": 0.01},
     "guard": {"max_overlap_fraction": 1.5, "max_energy_jump": 0.1},
@@ -318,7 +318,8 @@ NULLABLE = {("particles", "total_mass"), ("particles", "explicit"), ("box", "upp
 VALID_TEXT = {("name",): lambda t: re.fullmatch(r"[A-Za-z0-9_.-]+", t) is not None,
               ("integrator", "scheme"): lambda t: t in ("gear5", "verlet"),
               ("integrator", "dt"): lambda t: t == "auto",
-              ("compact", "wall"): lambda t: t in WALL_LABELS}
+              ("compact", "wall"): lambda t: t in WALL_LABELS,
+              ("settle", "energy"): lambda t: t in ("total", "translational")}
 
 
 def _lt(x):  # any finite float < x, often just below x
@@ -395,7 +396,7 @@ def _bad_value(path):
 
 
 def test_leaf_list_covers_every_section():
-    assert len(LEAVES) == 48 and {p[0] for p in LEAVES} == set(PAPER)
+    assert len(LEAVES) == 49 and {p[0] for p in LEAVES} == set(PAPER)
 
 
 @settings(max_examples=200, deadline=None)

@@ -46,7 +46,7 @@ def test_default_config_is_valid():
     """The shipped config passes and plans its scenes and sweep cases."""
     p = check(DEFAULT)
     assert set(DEFAULT["run"]) <= set(p.scenes)
-    assert len(p.sweep_cases["default"]) == 12
+    assert len(p.sweep_cases["default"]) == 4 * 3 * 3
 
 
 BAD = st.one_of(
@@ -109,3 +109,96 @@ def test_count_larger_than_this_machine_is_planned_and_refused_by_its_job(tmp_pa
     with pytest.raises(ResourceError, match="'particles.count' = 40000000 is too large"):
         simulation.run_generate(p.scenes[key], tmp_path / "initial.nc")
     assert not (tmp_path / "initial.nc").exists()
+
+
+# ------------------------------------------------------------------ ensembles and variants
+
+
+def _without(mapping, *paths):
+    m = copy.deepcopy(mapping)
+    for path in paths:
+        node = m
+        for k in path[:-1]:
+            node = node[k]
+        node.pop(path[-1])
+    return m
+
+
+def test_an_ensemble_is_its_scene_and_the_next_seeds():
+    """A scene of `seeds: 8` has members of seeds 1..8: the first is the scene itself (its
+    folder), the others differ from it in the generator seed (and name) only."""
+    p = check(DEFAULT)
+    members = p.members["paper_mu0.3"]
+    assert list(members) == list(range(1, 9))
+    assert members[1] == "paper_mu0.3"
+    assert members[5] == "ensembles/paper_mu0.3/s5"
+    own = p.scenes["paper_mu0.3"].to_mapping()
+    for seed, key in members.items():
+        m = p.scenes[key].to_mapping()
+        assert m["particles"]["seed"] == seed
+        assert (_without(m, ("name",), ("particles", "seed"))
+                == _without(own, ("name",), ("particles", "seed")))
+    assert p.table == ["paper_mu0", "paper_mu0.3"]
+
+
+def test_a_sweep_case_equal_to_a_member_is_made_in_the_ensemble():
+    """The sweep's μ = 0.3, N = 1980 cases of seeds 1-3 are members 1-3 of paper_mu0.3: their
+    files are made there; other cases make their own."""
+    p = check(DEFAULT)
+    for seed, owner in ((1, "paper_mu0.3"), (2, "ensembles/paper_mu0.3/s2"),
+                        (3, "ensembles/paper_mu0.3/s3")):
+        for file in ("initial", "settled", "compaction"):
+            assert p.owner(f"sweeps/default/mu0.3_N1980_s{seed}", file) == owner
+    assert p.owner("sweeps/default/mu0.3_N4000_s2", "settled") == "sweeps/default/mu0.3_N4000_s2"
+    assert p.owner("sweeps/default/mu0.1_N1980_s2", "settled") == "sweeps/default/mu0.1_N1980_s2"
+
+
+def test_sensitivity_variants_run_on_the_first_seeds_and_share_what_they_can():
+    """Each variant runs on the first `seeds` members of each table scene; a settling
+    variant starts from its member's generated packing, a box variant generates its own."""
+    p = check(DEFAULT)
+    study = p.sensitivity
+    assert study.scenes == p.table and study.seeds == 4
+    keys = study.members["settle_1e-5J_translational"]["paper_mu0"]
+    assert list(keys) == [1, 2, 3, 4]
+    settle = p.scenes[keys[2]]
+    assert settle.settle.kinetic_energy_threshold == 1e-5
+    assert settle.settle.energy == "translational" and settle.particles.seed == 2
+    assert p.owner(keys[2], "initial") == "ensembles/paper_mu0/s2"
+    assert p.owner(keys[2], "settled") == keys[2]
+    box = study.members["box_0.6x0.7"]["paper_mu0.3"][3]
+    assert p.scenes[box].box.upper[:2] == (0.6, 0.7)
+    assert p.owner(box, "initial") == box
+
+
+@pytest.mark.parametrize("change, key", [
+    ({"scenes": {"paper_mu0": {"seeds": 1}}}, "studies.sensitivity.seeds"),
+    ({"studies": {"sensitivity": {"seeds": 9}}}, "studies.sensitivity.seeds"),
+    ({"studies": {"sensitivity": {"variants": [{"name": "a", "scene": {}},
+                                               {"name": "a", "scene": {}}]}}},
+     "studies.sensitivity.variants[1].name"),
+    ({"studies": {"sensitivity": {"variants": [{"name": "baseline", "scene": {}}]}}},
+     "studies.sensitivity.variants[0].name"),
+    ({"studies": {"sensitivity": {"variants": [
+        {"name": "x", "scene": {"settle": {"energy": "rotational"}}}]}}}, "settle.energy"),
+    ({"studies": {"sensitivity": {"scenes": ["nope"]}}}, "studies.sensitivity.scenes"),
+])
+def test_a_wrong_ensemble_or_sensitivity_setting_names_its_key(change, key):
+    """Settings the study cannot run with stop the plan with one error naming the key."""
+    from snakemake.utils import update_config
+    cfg = copy.deepcopy(DEFAULT)
+    update_config(cfg, change)
+    with pytest.raises((WorkflowError, ConfigError, SceneError)) as info:
+        check(cfg)
+    assert key in str(info.value)
+
+
+def test_no_studies_no_sensitivity_scenes():
+    """With the studies off, the plan holds no sensitivity scenes (nor needs 2 seeds)."""
+    cfg = copy.deepcopy(DEFAULT)
+    cfg["studies"] = {"enabled": False}
+    cfg["scenes"]["paper_mu0"]["seeds"] = 1
+    p = check(cfg)
+    assert p.sensitivity is None
+    assert not [k for k in p.scenes if k.startswith("studies/")]
+    assert p.members["paper_mu0"] == {1: "paper_mu0"}

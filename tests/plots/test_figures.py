@@ -78,6 +78,7 @@ def settled():
     snap = state["position"] + [0.0, 0.0, 0.4] + rng.normal(0, 0.01, state["position"].shape)
     result = SimpleNamespace(state=state, time=np.linspace(0, 2, 21),
                              kinetic_energy=np.geomspace(1, 1e-6, 21),
+                             translational_energy=np.geomspace(0.9, 1e-7, 21),
                              snapshots={1.0: (1.0042, snap), 1.5: (1.5003, state["position"])},
                              dt=1e-4)
     ds = datasets.settle_dataset(result)

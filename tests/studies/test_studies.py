@@ -348,8 +348,9 @@ def test_deep_column_scene_and_a_short_run(tmp_path):
 
 
 def test_study_rules_resolve_in_a_dry_run(tmp_path):
-    """A Snakefile that includes the studies' rules after common.smk: `snakemake -n` plans
-    each study rule once for study_targets() (default config: the paper's two scenes)."""
+    """A Snakefile that includes the studies' rules after common.smk, with the simulation and
+    the table they read: `snakemake -n` plans each study rule for study_targets() (default
+    config: the paper's two scenes)."""
     for d in ("workflow", "config"):
         shutil.copytree(ROOT / d, tmp_path / d, ignore=shutil.ignore_patterns("__pycache__"))
     (tmp_path / "Snakefile").write_text(
@@ -357,12 +358,45 @@ def test_study_rules_resolve_in_a_dry_run(tmp_path):
         'include: "workflow/rules/common.smk"\n'
         'include: "workflow/rules/simulate.smk"\n'
         'include: "workflow/rules/studies.smk"\n'
+        'include: "workflow/rules/outputs.smk"\n'
         "rule all:\n    input: study_targets()\n")
     proc = subprocess.run([sys.executable, "-m", "snakemake", "-n", "-c", "2"], cwd=tmp_path,
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     out = proc.stdout
     for rule in ("study_analytic", "study_compaction", "study_error_vs_runtime",
-                 "study_stability_cases", "study_deep_column", "study_stability"):
+                 "study_stability_cases", "study_deep_column", "study_stability",
+                 "study_sensitivity", "stress_table"):
         assert rule in out, rule
     assert "results/paper_mu0.3/settled.nc" in out
+
+
+def test_the_discretisation_error_is_set_beside_the_ensembles_spread(tmp_path):
+    """σ33 over a scene's three seeds of -1500, -1600, -1700 Pa: a spread of 100/1600; the
+    report sets the compaction case's error at each scheme's default step beside it."""
+    import yaml
+    from granular.analysis.quantities import QUANTITIES
+    from granular.model.timestep import DEFAULT_DT_FRACTION
+    values = yaml.safe_load((Path(__file__).resolve().parents[2] / "workflow" / "data"
+                             / "paper_values.yaml").read_text())
+    ref = datasets.paper_reference_dataset(values)
+    members = {seed: {q.name: 0.0 for q in QUANTITIES} | {"eq1_zz": s33}
+               for seed, s33 in ((1, -1500.0), (2, -1600.0), (3, -1700.0))}
+    ens = datasets.ensemble_dataset({"paper_mu0.3": ("mu0.3", members)}, ref)
+    s = summary.summarise([summary.rows_dataset(synthetic_rows())])
+    s = summary.with_spread(s, ens, {"compaction_mu0.3": "paper_mu0.3"})
+    assert float(s["spread_sigma33_mean"][0]) == -1600.0
+    assert float(s["spread_sigma33_std"][0]) == pytest.approx(100.0)
+    assert float(s["spread_relative"][0]) == pytest.approx(100.0 / 1600.0)
+    assert int(s["spread_members"][0]) == 3
+    datasets.write(s, tmp_path / "evr.nc", "study-error-vs-runtime", {})
+    md = report.markdown(datasets.open_dataset(tmp_path / "evr.nc"))
+    assert "## Numerical error against the packing's spread" in md
+    k = [i for i, (c, q, sc) in enumerate(zip(*(s[v].values.astype(str) for v in (
+        "fit_case", "fit_quantity", "fit_scheme")))) if (c, q, sc) == ("compaction_mu0.3",
+                                                                       "sigma33", "gear5")][0]
+    err = float(s["error_at_default"].values[k])     # the rows' 1e-4 f, at the stable end
+    assert err == pytest.approx(1e-4 * min(DEFAULT_DT_FRACTION["gear5"], 0.02))
+    ratio = err / (100.0 / 1600.0)
+    assert f"| compaction_mu0.3 | Gear-5 | {err:.2e} | 6.25e-02 (3) | {ratio:.2g}: " in md
+    assert f"{1 / ratio:.3g} times below the spread" in md

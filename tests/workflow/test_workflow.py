@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import xarray as xr
 import yaml
@@ -83,8 +84,19 @@ def test_smoke_run_produces_every_target_as_contract_datasets(smoke_runs):
             assert (res / scene / f).stat().st_size > 0, f"{scene}/{f}"
     for f in ("stress_vs_N.png", "walls_vs_mu.png", "solid_fraction_vs_mu.png", "summary.nc"):
         assert (res / "sweeps" / "smoke" / f).stat().st_size > 0
-    for f in ("tables/stress_tensors.csv", "tables/stress_tensors.md", "catalog.csv"):
+    for f in ("tables/stress_tensors.csv", "tables/stress_tensors.md",
+              "tables/stress_tensors.png", "tables/stress_ensemble.nc", "catalog.csv",
+              "studies/sensitivity.nc", "studies/sensitivity.md", "studies/sensitivity.png"):
         assert (res / f).stat().st_size > 0
+    for scene in smoke["run"]:         # the ensembles' other members
+        seeds = smoke["scenes"][scene]["seeds"]
+        assert seeds >= 2
+        for seed in range(2, seeds + 1):
+            assert (res / "ensembles" / scene / f"s{seed}" / "compaction.nc").exists()
+    with xr.open_dataset(res / "tables" / "stress_ensemble.nc") as ens:
+        assert list(ens["scene"].values) == smoke["run"]
+        assert int(ens["members"].max()) == smoke["scenes"][smoke["run"][0]]["seeds"]
+        assert np.isfinite(ens["eq1_zz"].values).all()
     files = sorted(res.rglob("*.nc"))
     ids = {}
     for f in files:
@@ -124,6 +136,9 @@ def test_two_smoke_runs_give_identical_data(smoke_runs):
     a, b = (wd / "results" / "smoke" for wd in smoke_runs)
     files = sorted(p.relative_to(b) for p in b.rglob("*.nc"))
     assert len([f for f in files if f.parts[0] == "smoke_mu0.3"]) == 5
+    assert len([f for f in files if f.parts[0] == "ensembles"]) > 0
+    # the table gathers the run's scenes: one here, two in the first run
+    files = [f for f in files if f.parts[0] != "tables"]
     for rel in files:
         with xr.open_dataset(a / rel) as x, xr.open_dataset(b / rel) as y:
             xr.testing.assert_equal(x, y)
@@ -215,7 +230,8 @@ def test_a_change_to_a_figure_reruns_that_figure_only(smoke_runs, tmp_path):
 def test_changing_one_compaction_parameter_reruns_only_compaction_and_after(smoke_runs,
                                                                               tmp_path):
     """Changing compact.duration of one scene marks its compaction and what depends on it as
-    out of date, and nothing upstream or in the other scene."""
+    out of date: the compactions of its seeds and of its sensitivity variants, and nothing
+    upstream or in the other scene."""
     wd = smoke_runs[0]
     _, smoke = smoke_config()
     scene = smoke["run"][0]
@@ -224,44 +240,57 @@ def test_changing_one_compaction_parameter_reruns_only_compaction_and_after(smok
     changed.write_text(yaml.safe_dump(smoke))
     out = snakemake(wd, "-n", "--configfile", "config/smoke_changed.yaml").stdout
     jobs = re.findall(r"rule (\w+):\n(?:    .*\n)*?    output: (\S+)", out)
-    rerun = {(rule, Path(path).parts[-2] if "figures" not in path else Path(path).parts[-3])
-             for rule, path in jobs}
-    rules = {r for r, _ in rerun}
-    assert ("compact", scene) in rerun
+    # {scene}/..., ensembles/{scene}/s2/..., studies/sensitivity/{variant}/{scene}/s1/...
+    rerun = {(rule, next(p for p in Path(path).parts if p in smoke["scenes"]), path)
+             for rule, path in jobs if any(p in smoke["scenes"] for p in Path(path).parts)}
+    rules = {r for r, _, _ in rerun}
+    compacted = {path for r, _, path in rerun if r == "compact"}
+    root = smoke["results"]
+    assert f"{root}/{scene}/compaction.nc" in compacted
+    assert {f"{root}/ensembles/{scene}/s{k}/compaction.nc"
+            for k in range(2, smoke["scenes"][scene]["seeds"] + 1)} <= compacted
     assert not rules & {"generate", "settle", "spheres", "field"}
-    assert {s for r, s in rerun if r == "compact"} == {scene}
-    assert {s for r, s in rerun if r == "figure"} == {scene}
+    assert {s for r, s, _ in rerun if r in ("compact", "figure")} == {scene}
     drawn = {Path(path).stem for rule, path in jobs if rule == "figure"}
     assert drawn == {"fig4-7_reactions", "fig5-8_stresses"}     # the compaction's figures
 
 
 def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
-    """The default config's DAG: one generate/settle/compact per distinct scene (the paper
-    scenes and the sweep cases that are not one of them), the analysis and six figures per
-    paper scene, one summary and figure job per sweep."""
+    """The default config's DAG: one generate/settle/compact per distinct scene (each paper
+    scene's ensemble, the sweep cases that are not one of its members, the sensitivity
+    variants; a settling variant shares its members' generation), the analysis and the
+    figures of each paper scene, one summary and figure job per sweep."""
     wd = copy_workflow(tmp_path)
     base, _ = smoke_config()
-    n_cases = sum(len(s["friction"]) * len(s["count"]) * len(s.get("seeds", [1]))
-                  for k, s in base["sweeps"].items() if k in base["run_sweeps"])
-    n_scenes = len(base["run"])
     counts = job_counts(wd)
     figures = yaml.safe_load((ROOT / "workflow" / "data" / "figures.yaml").read_text())
-    # a sweep case of the base count and seed whose friction is a paper scene's is that
-    # scene: its generate, settle and compact are made once, in the scene's folder
-    frictions = {base["scenes"][n]["scene"]["contact"]["friction"] for n in base["run"]}
-    count, seed = base["base"]["particles"]["count"], base["base"]["particles"].get("seed", 1)
-    shared = sum(1 for k, s in base["sweeps"].items() if k in base["run_sweeps"]
-                 for mu in s["friction"] for n in s["count"] for sd in s.get("seeds", [1])
-                 if n == count and sd == seed and mu in frictions)
-    assert shared == 2
-    made = n_scenes + n_cases - shared
-    expected = {"generate": made, "settle": made, "compact": made, "spheres": n_scenes,
-                "field": n_scenes, "figure": len(figures) * n_scenes, "vtp": n_scenes,
-                "sweep_summary": len(base["run_sweeps"]),
-                "sweep_figures": len(base["run_sweeps"]), "paper_reference": 1,
-                "stress_table": 1, "catalog": 1, "all": 1,
+    run = base["run"]
+    members = {n: base["scenes"][n]["seeds"] for n in run}
+    assert set(members.values()) == {8}
+    sweeps = [base["sweeps"][k] for k in base["run_sweeps"]]
+    n_cases = sum(len(s["friction"]) * len(s["count"]) * len(s["seeds"]) for s in sweeps)
+    # a sweep case of the base count whose friction and seed are a paper scene's member is
+    # that member: made once, in the ensemble's folder
+    frictions = {base["scenes"][n]["scene"]["contact"]["friction"] for n in run}
+    count = base["base"]["particles"]["count"]
+    shared = sum(1 for s in sweeps for mu in s["friction"] for n in s["count"]
+                 for sd in s["seeds"] if n == count and mu in frictions and 1 <= sd <= 8)
+    assert shared == 6
+    sens = base["studies"]["sensitivity"]
+    runs = len(run) * sens["seeds"]
+    kinds = [set(v["scene"]) for v in sens["variants"]]
+    assert all(k in ({"box"}, {"settle"}) for k in kinds)
+    regenerated = sum(k == {"box"} for k in kinds) * runs      # a new box, a new packing
+    resettled = len(kinds) * runs
+    made = sum(members.values()) + n_cases - shared
+    expected = {"generate": made + regenerated, "settle": made + resettled,
+                "compact": made + resettled, "spheres": len(run), "field": len(run),
+                "figure": len(figures) * len(run), "vtp": len(run),
+                "sweep_summary": len(sweeps), "sweep_figures": len(sweeps),
+                "paper_reference": 1, "stress_table": 1, "catalog": 1, "all": 1,
                 "study_analytic": 1, "study_compaction": 1, "study_error_vs_runtime": 1,
-                "study_stability_cases": 1, "study_deep_column": 1, "study_stability": 1}
+                "study_stability_cases": 1, "study_deep_column": 1, "study_stability": 1,
+                "study_sensitivity": 1}
     assert counts == expected
 
 

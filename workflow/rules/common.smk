@@ -125,11 +125,31 @@ def sweep_case_coords(wildcards):
 
 def table_scenes():
     """Scenes of this run that the paper's table compares (those with a `reference`)."""
-    return [n for n in config["run"] if config["scenes"][n]["reference"]]
+    return PLAN.table
+
+
+def table_members():
+    """`params:` of the table: scene -> [its reference case, its ensemble's seeds], in the
+    order of `table_compactions`."""
+    return {
+        n: [config["scenes"][n]["reference"], list(PLAN.members[n])]
+        for n in table_scenes()
+    }
 
 
 def table_compactions(wildcards):
-    return [scene_file(n, "compaction") for n in table_scenes()]
+    return [
+        scene_file(key, "compaction")
+        for n in table_scenes()
+        for key in PLAN.members[n].values()
+    ]
+
+
+def member_files(file):
+    """`file` of every member of the table scenes' ensembles."""
+    return [
+        scene_file(k, file) for n in table_scenes() for k in PLAN.members[n].values()
+    ]
 
 
 def dataset_targets():
@@ -148,6 +168,8 @@ def dataset_targets():
         out += [scene_file(key, c) for key, *_ in cases for c in chain[:3]]
     if table_scenes():
         out.append(f"{RESULTS}/paper_reference.nc")
+        out.append(f"{RESULTS}/tables/stress_ensemble.nc")
+        out += [f for c in chain[:3] for f in member_files(c)]
     return sorted(set(out)) + study_dataset_targets()
 
 
@@ -156,7 +178,7 @@ def all_targets():
     for sweep in SWEEP_CASES:
         out += [f"{RESULTS}/sweeps/{sweep}/{f}.png" for f in SWEEP_FIGURES]
     if table_scenes():
-        out += [f"{RESULTS}/tables/stress_tensors.{e}" for e in ("csv", "md")]
+        out += [f"{RESULTS}/tables/stress_tensors.{e}" for e in ("csv", "md", "png")]
     out.append(f"{RESULTS}/catalog.csv")
     return out + study_targets()
 
@@ -197,6 +219,49 @@ STUDY_COMPACTION = (
 )
 
 
+def study_error_inputs(wildcards=None):
+    """The summary's inputs: its row files and, with the table's scenes, their ensembles."""
+    out = {"rows": study_row_files()}
+    if STUDY_SCENES and table_scenes():
+        out["ensemble"] = f"{RESULTS}/tables/stress_ensemble.nc"
+    return out
+
+
+def study_error_ensembles():
+    """Compaction-study case -> the table scene whose ensemble gives σ33's spread."""
+    return {c: n for c, n in study_compaction_cases().items() if n in table_scenes()}
+
+
+SENSITIVITY = PLAN.sensitivity  # granular.pipeline.plan.Sensitivity, or None
+
+
+def sensitivity_runs():
+    """The sensitivity study's runs, in the order of its inputs: [variant, scene, seed], the
+    baseline (the scenes' whole ensembles) first."""
+    runs = [
+        ["baseline", n, seed] for n in SENSITIVITY.scenes for seed in PLAN.members[n]
+    ]
+    return runs + [
+        [v, n, seed]
+        for v, by_scene in SENSITIVITY.members.items()
+        for n, seeds in by_scene.items()
+        for seed in seeds
+    ]
+
+
+def sensitivity_key(variant, name, seed):
+    if variant == "baseline":
+        return PLAN.members[name][seed]
+    return SENSITIVITY.members[variant][name][seed]
+
+
+def sensitivity_files(file):
+    """An `input:` function: `file` of every run of `sensitivity_runs`, in its order."""
+    return lambda wildcards: [
+        scene_file(sensitivity_key(*run), file) for run in sensitivity_runs()
+    ]
+
+
 def study_row_files(wildcards=None):
     out = [f"{STUDY_DIR}/analytic.nc"]
     if STUDY_SCENES:
@@ -215,20 +280,24 @@ def study_targets():
     """The studies' final files."""
     if not STUDIES["enabled"]:
         return []
-    return [f"{STUDY_DIR}/error_vs_runtime.{e}" for e in ("nc", "png", "md")] + [
-        f"{STUDY_DIR}/stability.{e}" for e in ("nc", "md")
-    ]
+    out = [f"{STUDY_DIR}/error_vs_runtime.{e}" for e in ("nc", "png", "md")]
+    out += [f"{STUDY_DIR}/stability.{e}" for e in ("nc", "md")]
+    if SENSITIVITY is not None:
+        out += [f"{STUDY_DIR}/sensitivity.{e}" for e in ("nc", "md", "png")]
+    return out
 
 
 def study_dataset_targets():
     """Every netCDF file of the studies (for the catalog)."""
     if not STUDIES["enabled"]:
         return []
-    return (
-        study_row_files()
-        + study_stability_inputs()
-        + [f"{STUDY_DIR}/error_vs_runtime.nc", f"{STUDY_DIR}/stability.nc"]
-    )
+    out = study_row_files() + study_stability_inputs()
+    out += [f"{STUDY_DIR}/error_vs_runtime.nc", f"{STUDY_DIR}/stability.nc"]
+    if SENSITIVITY is not None:
+        out.append(f"{STUDY_DIR}/sensitivity.nc")
+        for c in ("initial", "settled", "compaction"):
+            out += sensitivity_files(c)(None)
+    return sorted(set(out))
 
 
 # Cluster resources (workflow/profiles/slurm/README.md): threads, mem_mb and runtime (minutes)

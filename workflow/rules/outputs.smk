@@ -55,18 +55,23 @@ rule stress_table:
         compaction=table_compactions,
         reference=f"{RESULTS}/paper_reference.nc",
     output:
+        nc=f"{RESULTS}/tables/stress_ensemble.nc",
         csv=report(
             f"{RESULTS}/tables/stress_tensors.csv",
             caption="../report/table.rst",
             category="tables",
         ),
         md=f"{RESULTS}/tables/stress_tensors.md",
+        png=report(
+            f"{RESULTS}/tables/stress_tensors.png",
+            caption="../report/table_figure.rst",
+            category="tables",
+        ),
     log:
         f"{RESULTS}/logs/stress_table.log",
     params:
         code=code_of("stress-table"),
-        scenes=table_scenes(),
-        references=[config["scenes"][n]["reference"] for n in table_scenes()],
+        members=table_members(),
     script:
         "../scripts/stress_table.py"
 

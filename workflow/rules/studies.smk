@@ -1,6 +1,8 @@
 # Numerical studies under {RESULTS}/studies/: error against run time of Gear-5 and Verlet
-# (analytic impacts, sliding, the paper's compaction at several time steps) and the stability
-# suite (stiff and extreme scenes, dt: auto and a too-large dt). Settings: the config's
+# (analytic impacts, sliding, the paper's compaction at several time steps, beside the
+# ensembles' spread), the stability suite (stiff and extreme scenes, dt: auto and a too-large
+# dt) and the sensitivity of the paper's table to what the paper leaves open (its variants'
+# simulations are ordinary scenes: simulate.smk). Settings: the config's
 # `studies:` section (defaults in workflow/schemas/config.schema.yaml); the targets and
 # lookups are in common.smk.
 
@@ -40,7 +42,7 @@ rule study_compaction:
 
 rule study_error_vs_runtime:
     input:
-        study_row_files(),
+        **study_error_inputs(),
     output:
         nc=f"{STUDY_DIR}/error_vs_runtime.nc",
         png=report(
@@ -55,8 +57,37 @@ rule study_error_vs_runtime:
         f"{STUDY_DIR}/benchmarks/error_vs_runtime.tsv"
     params:
         code=code_of("study-error-vs-runtime"),
+        ensembles=study_error_ensembles(),
     script:
         "../scripts/study_error_vs_runtime.py"
+
+
+rule study_sensitivity:
+    input:
+        settled=sensitivity_files("settled"),
+        compaction=sensitivity_files("compaction"),
+    output:
+        nc=f"{STUDY_DIR}/sensitivity.nc",
+        md=f"{STUDY_DIR}/sensitivity.md",
+        png=report(
+            f"{STUDY_DIR}/sensitivity.png",
+            caption="../report/study_sensitivity.rst",
+            category="studies",
+        ),
+    log:
+        f"{STUDY_DIR}/logs/sensitivity.log",
+    benchmark:
+        f"{STUDY_DIR}/benchmarks/sensitivity.tsv"
+    params:
+        code=code_of("study-sensitivity"),
+        runs=sensitivity_runs() if SENSITIVITY else [],
+        variants=SENSITIVITY.variants if SENSITIVITY else {},
+        radii=SENSITIVITY.radii if SENSITIVITY else [],
+        seeds=SENSITIVITY.seeds if SENSITIVITY else 0,
+        spheres=ANALYSIS["spheres"],
+        field=ANALYSIS["field"],
+    script:
+        "../scripts/study_sensitivity.py"
 
 
 rule study_stability_cases:

@@ -41,6 +41,14 @@ properties:
           type: [string, "null"]
           default: null
           description: the paper's case (workflow/data/paper_values.yaml) to compare with
+        seeds:
+          type: integer
+          minimum: 1
+          maximum: 1000
+          default: 1
+          description: >-
+            realisations of the scene: its own generator seed and the next seeds - 1 ones
+            (results/ensembles/{scene}/s{seed}); the paper's table reports their spread
   sweeps:
     type: object
     default: {}
@@ -146,6 +154,31 @@ properties:
         additionalProperties: false
         properties:
           duration: {type: number, exclusiveMinimum: 0, default: 0.5, description: simulated time of each stability case (s)}
+      sensitivity:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: how the table moves with the inputs the paper leaves open (results/studies/sensitivity.*)
+        properties:
+          enabled: {type: boolean, default: true, description: run the sensitivity study}
+          scenes: {type: [array, "null"], items: {type: string}, default: null, description: scenes it varies (null = the table's scenes)}
+          seeds: {type: integer, minimum: 2, default: 4, description: the first seeds of each scene's ensemble that each variant runs}
+          variants:
+            type: array
+            default: []
+            description: variants of the scenes, each compared with the scene's ensemble
+            items:
+              type: object
+              additionalProperties: false
+              required: [name, scene]
+              properties:
+                name: {type: string, pattern: "^[A-Za-z0-9_.-]+$", description: the variant's name (a folder name)}
+                scene: {type: object, description: overrides of the scene (granular/model/scene.schema.yaml)}
+          sphere_radii:
+            type: array
+            default: []
+            items: {type: number, exclusiveMinimum: 0}
+            description: representative-sphere radii (m) compared with analysis.spheres.radius on the field
       deep_column:
         type: object
         default: {}

@@ -2,7 +2,9 @@ from granular.pipeline import analysis
 from granular.pipeline.logs import log_to
 
 log_to(snakemake.log[0])
-scenes = dict(zip(snakemake.params.scenes, zip(snakemake.input.compaction,
-                                               snakemake.params.references)))
-analysis.run_stress_table(scenes, snakemake.input.reference, snakemake.output.csv,
-                          snakemake.output.md)
+files = iter(snakemake.input.compaction)  # the members' files, scene by scene, seed by seed
+scenes = {name: (case, {seed: next(files) for seed in seeds})
+          for name, (case, seeds) in snakemake.params.members.items()}
+out = snakemake.output
+analysis.run_stress_table(scenes, snakemake.input.reference, out.nc, out.csv, out.md,
+                          out.png)

@@ -74,6 +74,8 @@ def markdown(summary):
         lines += ["", "Runs the guard stopped (unstable below the single-contact bound: a dense "
                       "packing lowers it):"]
         lines += [f"- {c}, {SCHEME_LABELS.get(s, s)}, dt_fraction = {f:.4g}" for c, s, f in unstable]
+    if "spread_case" in summary.coords:
+        lines += _spread(summary, case, qty, sch)
     if "reference_difference" in summary:
         lines += ["", "Difference of the two schemes' reference compaction runs (bounds the "
                       "accuracy of the self-convergence errors):"]
@@ -83,3 +85,27 @@ def markdown(summary):
                              for q in d["compaction_quantity"].values.astype(str))
             lines.append(f"- {c}: {vals}")
     return "\n".join(lines) + "\n"
+
+
+def _spread(summary, case, qty, sch):
+    """The section that sets σ33's discretisation error at each scheme's default step beside
+    its spread over the ensemble of the same scene (packing noise)."""
+    fit = {(c, q, s): k for k, (c, q, s) in enumerate(zip(*(
+        summary[v].values.astype(str) for v in ("fit_case", "fit_quantity", "fit_scheme"))))}
+    lines = ["", "## Numerical error against the packing's spread", "",
+             "σ33 of Eq. 1: its discretisation error at each scheme's default time step (this "
+             "study's compaction, relative to the same scheme at half the finest step) beside "
+             "its standard deviation over the scene's ensemble of generator seeds at t = 1 s "
+             "of compaction (relative to the ensemble's mean; results/tables/stress_ensemble.nc).",
+             "", "| case | scheme | error at the default | ensemble std / mean (seeds) "
+             "| error / spread |", "| --- | --- | --- | --- | --- |"]
+    for c, rel, n in zip(summary["spread_case"].values.astype(str),
+                         summary["spread_relative"].values, summary["spread_members"].values):
+        for s in dict.fromkeys(sch[(case == c) & (qty == "sigma33")]):
+            err = float(summary["error_at_default"].values[fit[c, "sigma33", s]])
+            ratio = err / rel
+            words = (f"{1 / ratio:.3g} times below the spread" if ratio < 1
+                     else f"**{ratio:.3g} times above the spread**")
+            lines.append(f"| {c} | {SCHEME_LABELS.get(s, s)} | {_g(err, '.2e')} | "
+                         f"{_g(rel, '.2e')} ({int(n)}) | {_g(ratio, '.2g')}: {words} |")
+    return lines

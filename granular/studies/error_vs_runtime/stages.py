@@ -7,7 +7,7 @@ from ...plots.studies import error_vs_runtime
 from .cases import CASES, FRACTIONS, PHASES, SCHEMES, analytic_rows
 from .compaction import COMPACTION_FRACTIONS, REFERENCE_FRACTION, compaction_rows
 from .report import markdown
-from .summary import TARGET, compaction_dataset, rows_dataset, summarise
+from .summary import TARGET, compaction_dataset, rows_dataset, summarise, with_spread
 
 
 def run_analytic(out, repeat=3, fractions=FRACTIONS):
@@ -41,14 +41,22 @@ def run_compaction(scenes, out, duration=0.2, fractions=COMPACTION_FRACTIONS,
                           code=stage_code("study-compaction"))
 
 
-def run_summary(inputs, out_nc, out_png, out_md, target=TARGET):
+def run_summary(inputs, out_nc, out_png, out_md, target=TARGET, ensemble=None, ensembles=None):
     """Write ``error_vs_runtime.nc`` (rows, fits, recommendation) from the row datasets
-    ``inputs``, then its figure and table, drawn from the written file."""
+    ``inputs``, then its figure and table, drawn from the written file. With the table's
+    ``ensemble`` (``tables/stress_ensemble.nc``) and ``ensembles`` (compaction case -> its
+    scene there), σ33's spread over each scene's seeds is set beside its discretisation
+    error (:func:`.summary.with_spread`)."""
     loaded = [datasets.open_dataset(f, ("study-analytic", "study-compaction")) for f in inputs]
     summary = summarise(loaded, target)
-    datasets.write(summary, out_nc, "study-error-vs-runtime", {"target": target},
-                   [d.attrs["dataset_id"] for d in loaded], title="error against run time",
-                   code=stage_code("study-error-vs-runtime"))
+    parents = [d.attrs["dataset_id"] for d in loaded]
+    if ensemble is not None and ensembles:
+        spread = datasets.open_dataset(ensemble, "stress-table")
+        summary = with_spread(summary, spread, ensembles)
+        parents.append(spread.attrs["dataset_id"])
+    datasets.write(summary, out_nc, "study-error-vs-runtime",
+                   {"target": target, "ensembles": dict(ensembles or {})}, parents,
+                   title="error against run time", code=stage_code("study-error-vs-runtime"))
     written = datasets.open_dataset(out_nc, "study-error-vs-runtime")
     error_vs_runtime(written, out_png)
     with datasets.atomic_path(out_md) as tmp, open(tmp, "w", encoding="utf-8") as fh:

@@ -158,3 +158,24 @@ def compaction_dataset(rows, between):
         np.array([[between[c].get(q, np.nan) for q in qs] for c in cases], float))
     return ds.assign_coords(compaction_case=np.array(cases, dtype=object),
                             compaction_quantity=np.array(qs, dtype=object))
+
+
+def with_spread(summary, ensemble, cases):
+    """``summary`` with σ33's statistical spread beside its discretisation error: for each
+    compaction case of ``cases`` (case -> scene of the table's ensemble dataset ``ensemble``),
+    ``spread_sigma33_mean`` and ``spread_sigma33_std`` (Pa, Eq. 1's σ33 at t = 1 s over the
+    scene's seeds, std with ddof 1), ``spread_members`` and ``spread_relative`` = std/|mean|
+    (1), over the dimension ``spread_case``."""
+    names = [c for c in cases if cases[c] in ensemble["scene"].values.astype(str)]
+    values = [ensemble["eq1_zz"].sel(scene=cases[c]).values for c in names]
+    values = [v[np.isfinite(v)] for v in values]
+    mean = np.array([v.mean() for v in values])
+    std = np.array([v.std(ddof=1) if len(v) > 1 else np.nan for v in values])
+    out = summary.assign_coords(spread_case=np.array(names, dtype=object))
+    out["spread_scene"] = variable("spread_scene", np.array([cases[c] for c in names],
+                                                            dtype=object))
+    out["spread_members"] = variable("spread_members", np.array([len(v) for v in values]))
+    out["spread_sigma33_mean"] = variable("spread_sigma33_mean", mean)
+    out["spread_sigma33_std"] = variable("spread_sigma33_std", std)
+    out["spread_relative"] = variable("spread_relative", std / np.abs(mean))
+    return out
