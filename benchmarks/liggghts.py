@@ -75,7 +75,7 @@ def write_data(state, path, lx, ly):
 def stiffnesses(scene, state):
     """``(kn, kn_wall, kt, kt_wall)`` (N/m): granular's Hooke stiffness at the mean reduced
     radius, its tangential stiffness at the mean ``sqrt(R_ij h)`` of the state's contacts."""
-    from granular.model.timestep import law_coefficients
+    from granular.model.materials import law_coefficients
     kn_coef, kt_coef = law_coefficients(scene.material)
     r, pos = state["radius"], state["position"]
     first, second = state["contact_first"], state["contact_second"]

@@ -75,3 +75,8 @@ studies:
       - name: settle_1e-5J_translational
         scene: {settle: {kinetic_energy_threshold: 1.0e-5, energy: translational}}
     sphere_radii: [0.1, 0.2]     # m, against analysis.spheres.radius
+  janssen:                       # walls of their own friction: results/studies/janssen.*
+    side: 0.4                    # m, the columns' side D
+    heights: [1, 2, 4, 6, 8]     # fill heights in D
+    wall_friction: [0.1, 0.3, 0.5]
+    particle_friction: 0.5

@@ -2,6 +2,7 @@
 shape left the workflow's data as they were.
 
     python tests/compare_results.py OLD_RESULTS NEW_RESULTS [--timing run_time,cpu_time,...]
+                                    [--ignore-attrs dataset_id,parents,parameters,...]
 
 For every netCDF file (by its path below the folder) every variable and coordinate must have
 the same dims, dtype and values to the last bit (NaN where NaN), the same variable attributes,
@@ -10,7 +11,10 @@ and the same global attributes but for the ones that say when it was written (``
 run to run and are reported apart. CSV and Markdown tables must be the same text (the catalog
 but for its ``created`` column; a table or figure showing run times is reported apart); PNG
 figures the same pixels. Files in one folder only
-are listed. Prints one line per file and a summary; exit status 1 when anything differs.
+are listed. ``--ignore-attrs`` leaves out global attributes (and the catalog's columns of the
+same names): for a change that adds a parameter or changes the code, and so the datasets'
+provenance, but must leave their numbers as they were. Prints one line per file and a
+summary; exit status 1 when anything differs.
 """
 
 import argparse
@@ -35,7 +39,7 @@ def _same_array(a, b):
     return bool(np.array_equal(a, b))
 
 
-def compare_netcdf(a, b, timings=TIMINGS):
+def compare_netcdf(a, b, timings=TIMINGS, ignore=()):
     """``(differences, timing differences)``: lists of what differs between two files."""
     out, timed = [], []
     with xr.open_dataset(a, decode_times=False) as x, xr.open_dataset(b, decode_times=False) as y:
@@ -51,8 +55,8 @@ def compare_netcdf(a, b, timings=TIMINGS):
                 where.append(f"{name}: values differ")
             if u.attrs != v.attrs:
                 out.append(f"{name}: attributes differ")
-        ga = {k: v for k, v in x.attrs.items() if k not in WHEN}
-        gb = {k: v for k, v in y.attrs.items() if k not in WHEN}
+        ga = {k: v for k, v in x.attrs.items() if k not in WHEN + tuple(ignore)}
+        gb = {k: v for k, v in y.attrs.items() if k not in WHEN + tuple(ignore)}
         for k in sorted(set(ga) | set(gb)):
             if str(ga.get(k)) != str(gb.get(k)):
                 out.append(f"global attribute {k}: {ga.get(k)!r} != {gb.get(k)!r}")
@@ -65,14 +69,15 @@ def compare_png(a, b):
     return [] if x.shape == y.shape and np.array_equal(x, y) else ["pixels differ"]
 
 
-def _catalog(path):
-    """The rows of a catalog without the time each file was written."""
+def _catalog(path, ignore=()):
+    """The rows of a catalog without the time each file was written (nor ``ignore``)."""
     import csv
     with open(path, newline="") as fh:
-        return [{k: v for k, v in row.items() if k != "created"} for row in csv.DictReader(fh)]
+        return [{k: v for k, v in row.items() if k != "created" and k not in ignore}
+                for row in csv.DictReader(fh)]
 
 
-def compare(old, new, timings=TIMINGS):
+def compare(old, new, timings=TIMINGS, ignore=()):
     """Compare the folders; returns ``(lines, n_different)``."""
     old, new = Path(old), Path(new)
     kinds = (".nc", ".png", ".csv", ".md")
@@ -88,11 +93,11 @@ def compare(old, new, timings=TIMINGS):
         x, y = old / rel, new / rel
         timed = []
         if rel.endswith(".nc"):
-            diff, timed = compare_netcdf(x, y, timings)
+            diff, timed = compare_netcdf(x, y, timings, ignore)
         elif rel.endswith(".png"):
             diff = compare_png(x, y)
         elif rel.endswith("catalog.csv"):
-            diff = [] if _catalog(x) == _catalog(y) else ["rows differ"]
+            diff = [] if _catalog(x, ignore) == _catalog(y, ignore) else ["rows differ"]
         else:
             diff = [] if x.read_bytes() == y.read_bytes() else ["text differs"]
         if diff and rel in TIMED:
@@ -116,8 +121,11 @@ def main(argv=None):
     ap.add_argument("new")
     ap.add_argument("--timing", default=",".join(TIMINGS),
                     help="variables holding measured run times (compared apart)")
+    ap.add_argument("--ignore-attrs", default="",
+                    help="global attributes left out of the comparison (comma-separated)")
     args = ap.parse_args(argv)
-    lines, bad = compare(args.old, args.new, tuple(args.timing.split(",")))
+    ignore = tuple(a for a in args.ignore_attrs.split(",") if a)
+    lines, bad = compare(args.old, args.new, tuple(args.timing.split(",")), ignore)
     print("\n".join(lines))
     return 1 if bad else 0
 

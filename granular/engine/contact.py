@@ -12,8 +12,10 @@ Units: SI throughout (m, kg, s, N, N m). Sign conventions, used everywhere in th
   normal (from the wall to the particle), so that the whole-box average of Eq. 1 meets the
   wall reactions on the wall planes (docs/physics.md, "Wall contact point").
 - Walls are planes ``n_w . x = d_w`` with inward unit normal ``n_w``; a wall is the ``j`` side
-  of its contacts with ``R_ij = R_i`` and ``m_ij = m_i``. The wall force accumulates the
-  force the particles exert on each wall (``-F`` of each wall contact).
+  of its contacts with ``R_ij = R_i`` and ``m_ij = m_i``, and its own constants ``kn, kt,
+  gamma_n, gamma_t, mu`` (``w.law``: its material and the particles',
+  :mod:`granular.model.materials`; the particles' own by default). The wall force
+  accumulates the force the particles exert on each wall (``-F`` of each wall contact).
 
 The law (docs/physics.md, "Contact law", resolving Eq. 5):
 
@@ -45,7 +47,7 @@ from numba import njit, prange
 
 from .cache import lock_numba_cache
 from .prefetch import MIN_PARTICLES, ROWS_AHEAD, prefetch
-from .state import Records
+from .state import WALL_GAMMA_N, WALL_GAMMA_T, WALL_KN, WALL_KT, WALL_MU, Records
 
 lock_numba_cache()   # saves to numba's cache one process at a time (granular.engine.cache)
 
@@ -66,8 +68,10 @@ def normal_elastic(kn, hertz, r_ij, h):
 
 
 @njit(cache=True, fastmath=FMA, inline="always", error_model="numpy")
-def _tangential(law, r_ij, m_ij, h, fn, nx, ny, nz, vtx, vty, vtz, x0, x1, x2, hist_dt):
-    """Tangential force and updated history of one contact.
+def _tangential(kt0, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz, vtx, vty, vtz, x0, x1, x2,
+                hist_dt):
+    """Tangential force and updated history of one contact of the law ``kt0`` (Pa),
+    ``gamma_t`` (1/s), ``mu`` (a pair's, or a wall's).
 
     ``fn`` is the signed normal force along n (N); ``v_t`` (m/s) the tangential relative
     velocity; ``x0..x2`` the stored tangential displacement xi (m). Returns
@@ -88,12 +92,12 @@ def _tangential(law, r_ij, m_ij, h, fn, nx, ny, nz, vtx, vty, vtz, x0, x1, x2, h
     p0 += vtx * hist_dt
     p1 += vty * hist_dt
     p2 += vtz * hist_dt
-    kt = law.kt * np.sqrt(r_ij * h)
-    ct = law.gamma_t * m_ij
+    kt = kt0 * np.sqrt(r_ij * h)
+    ct = gamma_t * m_ij
     ftx = -kt * p0 - ct * vtx
     fty = -kt * p1 - ct * vty
     ftz = -kt * p2 - ct * vtz
-    cap = law.mu * abs(fn)
+    cap = mu * abs(fn)
     ft2 = ftx * ftx + fty * fty + ftz * ftz
     if ft2 > cap * cap:
         # sliding: Coulomb cap, and the spring is held at the cap so xi stays bounded
@@ -294,7 +298,9 @@ def frictional_rows(i0, i1, p, nl, w, law, hist_dt, update_history, wall_force, 
     force, torque = p.force, p.torque
     start, nbr, xi_pair = nl.start, nl.j, nl.xi
     normal, offset, w_vel, w_mask, xi_wall = w.normal, w.offset, w.vel, w.mask, w.xi
+    w_law = w.law
     kn, hertz, gamma_n = law.kn, law.hertz, law.gamma_n
+    kt, gamma_t, mu = law.kt, law.gamma_t, law.mu
     n_walls = offset.shape[0]
     far = pos.shape[0] >= MIN_PARTICLES      # the state outgrows the caches: prefetch
     record = rec.first.shape[0] > 0
@@ -343,8 +349,8 @@ def frictional_rows(i0, i1, p, nl, w, law, hist_dt, update_history, wall_force, 
             vn = vx * nx + vy * ny + vz * nz
             fn = normal_elastic(kn, hertz, r_ij, h) - gamma_n * m_ij * vn
             ftx, fty, ftz, x0, x1, x2 = _tangential(
-                law, r_ij, m_ij, h, fn, nx, ny, nz, vx - vn * nx, vy - vn * ny, vz - vn * nz,
-                xi_pair[k, 0], xi_pair[k, 1], xi_pair[k, 2], hist_dt)
+                kt, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz, vx - vn * nx, vy - vn * ny,
+                vz - vn * nz, xi_pair[k, 0], xi_pair[k, 1], xi_pair[k, 2], hist_dt)
             if update_history:
                 xi_pair[k, 0] = x0
                 xi_pair[k, 1] = x1
@@ -386,10 +392,12 @@ def frictional_rows(i0, i1, p, nl, w, law, hist_dt, update_history, wall_force, 
             vy = uiy + li * (oiz * nx - oix * nz) - w_vel[kw, 1]
             vz = uiz + li * (oix * ny - oiy * nx) - w_vel[kw, 2]
             vn = vx * nx + vy * ny + vz * nz
-            fn = normal_elastic(kn, hertz, ri, h) - gamma_n * mi * vn
+            fn = (normal_elastic(w_law[kw, WALL_KN], hertz, ri, h)
+                  - w_law[kw, WALL_GAMMA_N] * mi * vn)
             ftx, fty, ftz, x0, x1, x2 = _tangential(
-                law, ri, mi, h, fn, nx, ny, nz, vx - vn * nx, vy - vn * ny, vz - vn * nz,
-                xi_wall[i, kw, 0], xi_wall[i, kw, 1], xi_wall[i, kw, 2], hist_dt)
+                w_law[kw, WALL_KT], w_law[kw, WALL_GAMMA_T], w_law[kw, WALL_MU], ri, mi, h, fn,
+                nx, ny, nz, vx - vn * nx, vy - vn * ny, vz - vn * nz, xi_wall[i, kw, 0],
+                xi_wall[i, kw, 1], xi_wall[i, kw, 2], hist_dt)
             if update_history:
                 xi_wall[i, kw, 0] = x0
                 xi_wall[i, kw, 1] = x1
@@ -427,7 +435,7 @@ def frictionless_rows(i0, i1, p, nl, w, law, wall_force, rec, far_j, far_f):
     cheaper here than reading the wall mask."""
     pos, vel, radius, mass, force = p.pos, p.vel, p.radius, p.mass, p.force
     start, nbr = nl.start, nl.j
-    normal, offset, w_vel = w.normal, w.offset, w.vel
+    normal, offset, w_vel, w_law = w.normal, w.offset, w.vel, w.law
     kn, hertz, gamma_n = law.kn, law.hertz, law.gamma_n
     n_walls = offset.shape[0]
     far = pos.shape[0] >= MIN_PARTICLES      # the state outgrows the caches: prefetch
@@ -475,7 +483,8 @@ def frictionless_rows(i0, i1, p, nl, w, law, wall_force, rec, far_j, far_f):
                 continue
             vn = ((uix - w_vel[kw, 0]) * nx + (uiy - w_vel[kw, 1]) * ny
                   + (uiz - w_vel[kw, 2]) * nz)
-            fn = normal_elastic(kn, hertz, ri, h) - gamma_n * mi * vn
+            fn = (normal_elastic(w_law[kw, WALL_KN], hertz, ri, h)
+                  - w_law[kw, WALL_GAMMA_N] * mi * vn)
             fx = fn * nx
             fy = fn * ny
             fz = fn * nz

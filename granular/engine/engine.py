@@ -18,8 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.materials import pair_coefficients, wall_coefficients
 from ..model.scene import WALL_LABELS, defaults, wall_normal, wall_sign
-from ..model.timestep import auto_dt, choose_dt, law_coefficients, time_scales
+from ..model.timestep import auto_dt, choose_dt, time_scales
 from . import allocator, neighbours, parallel, state
 from .contact import count_contacts, forces
 from .integrate import SCHEMES, advance, elastic_energy, kinetic_energy, rebuild_list
@@ -134,13 +135,14 @@ class Engine:
             "position", "velocity", "angular_velocity", "radius", "mass")))
         p = self.particles
         self.n = len(p.radius)
-        kn, kt = law_coefficients(scene.material)
-        c = scene.contact
-        self.law = state.Law(bool(scene.frictional), c.alpha == 1.5, kn, kt, c.damping_normal,
-                             c.damping_tangential, c.friction)
+        pair = pair_coefficients(scene)
+        self.law = state.Law(bool(scene.frictional), scene.contact.alpha == 1.5, pair.kn,
+                             pair.kt, pair.gamma_n, pair.gamma_t, pair.mu)
         self.time_scales = None
         if dt is None:
             dt, self.time_scales = choose_dt(scene, p.pos, p.vel, p.radius, p.mass)
+            if self.time_scales.wall_limited and scene.integrator.dt == "auto":
+                log.info("dt: auto = %.3g s, %s", dt, self.time_scales.limited_by())
             if align is not None and scene.integrator.dt == "auto":
                 # a whole number of steps per sample: samples, snapshots and the end of a
                 # stage fall on their nominal times (the step only gets smaller)
@@ -204,10 +206,12 @@ class Engine:
                     xi[:, k] = old.xi[:, self.wallset.labels.index(lb)]
         offset = np.ascontiguousarray(wallset.offset)
         self.wallset = wallset
+        law = np.array([wall_coefficients(self.scene, lb) for lb in wallset.labels],
+                       dtype=float).reshape(nw, 5)
         self.walls = state.Walls(np.ascontiguousarray(wallset.normal), offset, np.ascontiguousarray(wallset.speed),
                                  np.ascontiguousarray(wallset.velocity), offset.copy(),
                                  offset.copy(), np.zeros(self.n, dtype=np.int64), xi,
-                                 np.zeros((nw, 3)), np.zeros(1))
+                                 np.zeros((nw, 3)), np.zeros(1), law)
         if old is not None:       # walls changed under a list: mask them again
             self._mask_walls()
 
@@ -468,8 +472,9 @@ class Engine:
                              p.radius, p.mass)
             auto = auto_dt(self.scene, ts)
             suggest = min(suggest, auto)
-            hint = (f"; dt: auto gives {auto:.3g} s, the {self.scene.integrator.scheme} "
-                    f"stability bound of the stiffest single contact is {ts.bound:.3g} s")
+            hint = (f"; dt: auto gives {auto:.3g} s, {ts.limited_by()}; the "
+                    f"{self.scene.integrator.scheme} stability bound of the stiffest single "
+                    f"contact is {ts.bound:.3g} s")
         except (ValueError, FloatingPointError, ZeroDivisionError):
             hint = ""
         if status == Status.OVERLAP and auto is not None and self.dt <= auto * (1.0 + 1e-9) \

@@ -28,7 +28,7 @@ from .contact import FMA, far_capacity, forces, forces_blocks
 from .neighbours import (adaptive_skin, build, build_blocks, carry_history,
                          carry_history_blocks, past_half_skin, wall_mask, walls_moved)
 from .parallel import Blocks, row_blocks
-from .state import Neighbours, Records
+from .state import WALL_KN, WALL_KT, Neighbours, Records
 from .status import Status
 
 GEAR5, VERLET = 0, 1
@@ -350,7 +350,7 @@ def elastic_energy(p, nl, w, law):
     this part is an estimate). Walls as in :mod:`granular.engine.contact`.
     """
     pos, radius, start, nbr, xi_pair = p.pos, p.radius, nl.start, nl.j, nl.xi
-    normal, offset, xi_wall = w.normal, w.offset, w.xi
+    normal, offset, xi_wall, w_law = w.normal, w.offset, w.xi, w.law
     kn, kt, hertz, frictional = law.kn, law.kt, law.hertz, law.frictional
     e = 0.0
     for i in range(pos.shape[0]):
@@ -373,10 +373,10 @@ def elastic_energy(p, nl, w, law):
                       + pos[i, 2] * normal[k, 2] - offset[k])
             if h <= 0.0:
                 continue
-            e += _normal_energy(kn, hertz, ri, h)
+            e += _normal_energy(w_law[k, WALL_KN], hertz, ri, h)
             if frictional:
-                e += _tangential_energy(kt, ri, h, xi_wall[i, k, 0], xi_wall[i, k, 1],
-                                        xi_wall[i, k, 2])
+                e += _tangential_energy(w_law[k, WALL_KT], ri, h, xi_wall[i, k, 0],
+                                        xi_wall[i, k, 1], xi_wall[i, k, 2])
     return e
 
 

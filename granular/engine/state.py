@@ -14,7 +14,8 @@ place; a group whose arrays are replaced (a rebuilt neighbour list) is a new tup
 - :class:`Neighbours`: the Verlet list, the tangential history of its pairs, where it was
   built and its skin.
 - :class:`Walls`: the plane walls, their motion, the wall mask made with the list, the
-  tangential history of the wall contacts, their forces and the work of the moving walls.
+  tangential history of the wall contacts, their forces, the work of the moving walls and
+  each wall's contact law (its material may differ from the particles').
 - :class:`Law`: the contact law's constants (paper Eq. 5).
 - :class:`Stepping`: the integrator's constants.
 - :class:`Records`: the contacts of one evaluation, as the datasets store them.
@@ -69,11 +70,20 @@ class Walls(NamedTuple):
     xi: np.ndarray           # (N, W, 3) m, tangential history; (0, W, 3) frictionless
     force: np.ndarray        # (W, 3) N, force of the particles on each wall
     work: np.ndarray         # (1,) J, work of the moving walls on the particles this stage
+    law: np.ndarray          # (W, 5) each wall's contact law: kn, kt (Pa), gamma_n, gamma_t
+    #                          (1/s), mu: the columns WALL_KN .. WALL_MU below
+
+
+WALL_KN, WALL_KT, WALL_GAMMA_N, WALL_GAMMA_T, WALL_MU = range(5)
+"""The columns of :attr:`Walls.law`, in the order of
+:class:`granular.model.materials.Coefficients`."""
 
 
 class Law(NamedTuple):
-    """The contact law's constants: ``kn = (2/3) E/(1-nu^2)``, ``kt = (8/3) G/(2-nu)`` (Pa)."""
-    frictional: bool         # mu > 0: tangential force, torques and rotation
+    """The constants of the law between two particles: ``kn = (2/3) E/(1-nu^2)``,
+    ``kt = (8/3) G/(2-nu)`` (Pa); the walls' own are in :attr:`Walls.law`."""
+    frictional: bool         # a mu > 0, the particles' or a wall's: tangential force,
+    #                          torques and rotation
     hertz: bool              # alpha = 3/2 (else Hooke, alpha = 1)
     kn: float
     kt: float

@@ -10,8 +10,8 @@ Keys are the variable names in the files. A name that means different things in 
 datasets has no bare key, only one ``section:name`` key per meaning; a writer names its
 section (``dataset="field"``) and :func:`entry` looks up ``section:name`` first, then
 ``name``. The sections are ``state``, ``settle``, ``compaction``, ``trajectory``,
-``spheres``, ``field``, ``sweep``, ``paper``, ``ensemble``, ``sensitivity``, ``analytic``
-and ``stability``. The dims are
+``spheres``, ``field``, ``sweep``, ``paper``, ``ensemble``, ``sensitivity``, ``analytic``,
+``stability`` and ``janssen``. The dims are
 those of the first dataset that has the variable; a dataset that stacks it along another
 dimension (trajectory frames over ``time``, study rows over ``run``) passes its own dims.
 """
@@ -260,6 +260,41 @@ VARIABLES = {
     "shift_se": Entry(("variant", "scene", "quantity"), "1", "standard error of the shift"),
     "settle_threshold": Entry(("variant", "scene"), "J", "settling kinetic-energy threshold"),
     "settle_energy": Entry(("variant", "scene"), "", "energy the settling judged"),
+
+    # -- janssen: studies/janssen/mu*.nc (the columns) and studies/janssen.nc (with the fits)
+    "janssen:wall_friction": Entry(("column",), "1", "friction coefficient of the lateral walls"),
+    "nominal_height": Entry(("column",), "1", "nominal fill height in units of the side D"),
+    "janssen:n_particles": Entry(("column",), "1", "number of particles"),
+    "filled_mass": Entry(("column",), "kg", "mass of the particles in the column"),
+    "bottom_force": Entry(("column",), "N", "downward force of the particles on the bottom"),
+    "lateral_force": Entry(("column",), "N",
+                           "downward force of the particles on the four lateral walls"),
+    "column_weight": Entry(("column",), "N", "weight of the particles in the column"),
+    "bulk_density": Entry(("column",), "kg m-3",
+                          "bulk density between 10 % and 80 % of the packing's height"),
+    "fill_height": Entry(("column",), "m", "fill height: filled mass / (bulk density D^2)"),
+    "top": Entry(("column",), "m", "height of the highest particle top"),
+    "settle_time": Entry(("column",), "s", "settling time"),
+    "mobilised_friction": Entry(("column",), "1", "tangential over mu_w times normal force, "
+                                "summed over the lateral wall contacts"),
+    "final_energy": Entry(("column",), "J", "translational kinetic energy when settled"),
+    "bottom_force_lowered": Entry(("column",), "N", "downward force of the particles on the "
+                                  "bottom while it is lowered (mean over the last part)"),
+    "mobilised_friction_lowered": Entry(("column",), "1", "mobilised wall friction at the end "
+                                        "of the lowering"),
+    "fit_state": Entry(("fit",), "", "the columns fitted: as settled, or with the bottom "
+                       "lowered (wall friction mobilised)"),
+    "fit_wall_friction": Entry(("fit",), "1", "friction coefficient of the lateral walls"),
+    "saturation_mass": Entry(("fit",), "kg", "Janssen's saturation mass rho_b D^2 lambda"),
+    "saturation_mass_se": Entry(("fit",), "kg", "standard error of the saturation mass"),
+    "janssen_length": Entry(("fit",), "m", "Janssen's length lambda = D/(4 mu_w K)"),
+    "janssen_length_se": Entry(("fit",), "m", "standard error of Janssen's length"),
+    "k_ratio": Entry(("fit",), "1", "Janssen's ratio K of horizontal to vertical stress"),
+    "k_ratio_se": Entry(("fit",), "1", "standard error of K"),
+    "fit_misfit": Entry(("fit",), "1", "largest relative misfit of an apparent mass"),
+    "fit_bulk_density": Entry(("fit",), "kg m-3", "mean bulk density of the fitted columns"),
+    "fit_mobilised_friction": Entry(("fit",), "1",
+                                    "mean mobilised wall friction of the fitted columns"),
 
     # -- paraview: point arrays of a particles .vtp that no dataset has (radius, velocity,
     #    angular_velocity and mass as in the state)

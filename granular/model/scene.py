@@ -148,6 +148,43 @@ class Box:
 
 
 @dataclass(frozen=True)
+class WallOwn:
+    """One wall's own material (``wall_material.per_wall.<label>``): each key None leaves it to
+    :class:`WallMaterial`. Units as there."""
+
+    youngs_modulus: float | None
+    poisson_ratio: float | None
+    shear_modulus: float | None
+    friction: float | None
+    damping_normal: float | None
+    damping_tangential: float | None
+    rigid: bool | None
+
+
+@dataclass(frozen=True)
+class PerWall:
+    """The walls' own materials by label (None: the wall takes :class:`WallMaterial`)."""
+
+    x_min: WallOwn | None
+    x_max: WallOwn | None
+    y_min: WallOwn | None
+    y_max: WallOwn | None
+    z_min: WallOwn | None
+    z_max: WallOwn | None
+
+
+@dataclass(frozen=True)
+class WallMaterial(WallOwn):
+    """The walls' material (:mod:`granular.model.materials`): the keys of :class:`WallOwn`,
+    youngs_modulus, shear_modulus (Pa), poisson_ratio, the particle-wall friction
+    coefficient and damping rates damping_normal, damping_tangential (1/s), each None for
+    the particles' value, and rigid (a bool here: the walls do not deform); per_wall: the
+    overrides by wall label."""
+
+    per_wall: PerWall
+
+
+@dataclass(frozen=True)
 class Integrator:
     """Time integration: scheme 'gear5' or 'verlet'; dt in s or 'auto'; dt_fraction of the
     shortest contact period used when dt is 'auto', None for the scheme's
@@ -222,6 +259,7 @@ class Scene:
     material: Material
     contact: Contact
     box: Box
+    wall_material: WallMaterial
     gravity: tuple[float, float, float]
     integrator: Integrator
     settle: Settle
@@ -230,9 +268,19 @@ class Scene:
     checkpoint: Checkpoint
 
     @property
+    def wall_labels(self) -> tuple[str, ...]:
+        """The walls a run of this scene may have: the box's and the compacting wall."""
+        return tuple(dict.fromkeys(self.box.walls + (self.compact.wall,)))
+
+    @property
     def frictional(self) -> bool:
-        """True when the friction coefficient is > 0."""
-        return self.contact.friction > 0
+        """True when a friction coefficient is > 0: the particles' or any wall's."""
+        if self.contact.friction > 0:
+            return True
+        wm = self.wall_material
+        return any((own.friction if own is not None and own.friction is not None
+                    else wm.friction or 0.0) > 0
+                   for own in (getattr(wm.per_wall, lb) for lb in self.wall_labels))
 
     @property
     def n_particles(self) -> int:
@@ -438,6 +486,7 @@ def _build(d: dict) -> Scene:
         material=Material(**{key: float(v) for key, v in m.items()}),
         contact=Contact(**{key: float(v) for key, v in c.items()}),
         box=Box(tuple(map(_opt, b["lower"])), tuple(map(_opt, b["upper"])), tuple(b["walls"])),
+        wall_material=_wall_material(d["wall_material"]),
         gravity=tuple(map(float, d["gravity"])),
         integrator=Integrator(
             scheme=i["scheme"],
@@ -458,6 +507,19 @@ def _build(d: dict) -> Scene:
         guard=Guard(float(d["guard"]["max_overlap_fraction"]), _opt(d["guard"]["max_energy_jump"])),
         checkpoint=Checkpoint(_opt(d["checkpoint"]["interval"])),
     )
+
+
+def _wall_material(d: dict) -> WallMaterial:
+    """WallMaterial of a defaulted ``wall_material`` mapping."""
+    def own(w):
+        return None if w is None else WallOwn(**{k: _opt(w[k]) for k in _WALL_KEYS},
+                                               rigid=w["rigid"])
+    return WallMaterial(**{k: _opt(d[k]) for k in _WALL_KEYS}, rigid=d["rigid"],
+                        per_wall=PerWall(**{lb: own(d["per_wall"][lb]) for lb in WALL_LABELS}))
+
+
+_WALL_KEYS = ("youngs_modulus", "poisson_ratio", "shear_modulus", "friction", "damping_normal",
+              "damping_tangential")
 
 
 def _explicit(d: dict) -> Explicit:
@@ -517,6 +579,23 @@ def _check(scene: Scene) -> None:
             raise _fail(f"settle.snapshot_times[{j}]", t, f"snapshot times must be <= settle.max_time = {st.max_time}")
     if co.sample_interval > co.duration:
         raise _fail("compact.sample_interval", co.sample_interval, f"it must be <= compact.duration = {co.duration}")
+    _check_wall_material(scene)
+
+
+def _check_wall_material(scene: Scene) -> None:
+    """A rigid wall has no moduli, and a wall's own material names a wall the scene has."""
+    wm = scene.wall_material
+    levels = [("wall_material", wm, wm.rigid, "wall_material")] + [
+        (f"wall_material.per_wall.{lb}", own, wm.rigid if own.rigid is None else own.rigid,
+         "wall_material" if own.rigid is None else f"wall_material.per_wall.{lb}")
+        for lb in WALL_LABELS if (own := getattr(wm.per_wall, lb)) is not None]
+    for where, m, rigid, said in levels:
+        for k in ("youngs_modulus", "poisson_ratio", "shear_modulus"):
+            if rigid and getattr(m, k) is not None:
+                raise _fail(f"{where}.{k}", getattr(m, k), f"a rigid wall ({said}.rigid: true) does not deform and takes no {k}; give one or set {where}.rigid: false")
+    for lb in WALL_LABELS:
+        if getattr(wm.per_wall, lb) is not None and lb not in scene.wall_labels:
+            raise _fail(f"wall_material.per_wall.{lb}", _jsonable(getattr(wm.per_wall, lb)), f"the scene has no wall {lb}: its walls are box.walls = {list(scene.box.walls)} and the compacting wall compact.wall = {scene.compact.wall!r}")
 
 
 def _check_explicit(ex: Explicit, box: Box) -> None:

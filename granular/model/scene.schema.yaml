@@ -6,7 +6,7 @@
 # Defaults are the frictionless scene of Balevicius & Markauskas (2007).
 $schema: https://json-schema.org/draft/2020-12/schema
 title: granular DEM scene
-description: a scene must be a mapping with the sections name, particles, material, contact, box, gravity, integrator, settle, compact, guard, checkpoint
+description: a scene must be a mapping with the sections name, particles, material, contact, box, wall_material, gravity, integrator, settle, compact, guard, checkpoint
 type: object
 additionalProperties: false
 
@@ -21,6 +21,7 @@ $defs:
     items: {$ref: "#/$defs/vec3"}
   wall_label:
     enum: [x_min, x_max, y_min, y_max, z_min, z_max]
+    default: null
 
 properties:
   name:
@@ -180,6 +181,77 @@ properties:
         uniqueItems: true
         items: {$ref: "#/$defs/wall_label"}
         default: [x_min, x_max, y_min, y_max, z_min]
+
+  wall_material:
+    description: the wall material section must be a mapping (all keys null keeps the walls of the particles' own material, the paper's choice)
+    type: object
+    additionalProperties: false
+    default: {}
+    # null leaves a key to the level above: a wall's own entry to wall_material, wall_material
+    # to the particles' material and contact sections
+    properties:
+      youngs_modulus: &wall_youngs_modulus
+        description: the wall's Young's modulus (Pa) must be a number > 0, or null for the particles' (material.youngs_modulus)
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: null
+      poisson_ratio: &wall_poisson_ratio
+        description: the wall's Poisson's ratio must lie in (-1, 0.5), or be null for the particles' (material.poisson_ratio)
+        type: [number, "null"]
+        exclusiveMinimum: -1
+        exclusiveMaximum: 0.5
+        default: null
+      shear_modulus: &wall_shear_modulus
+        description: the wall's shear modulus (Pa) must be a number > 0, or null for the particles' (material.shear_modulus)
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: null
+      friction: &wall_friction
+        description: the particle-wall friction coefficient must be a number >= 0, or null for the particles' (contact.friction)
+        type: [number, "null"]
+        minimum: 0
+        default: null
+      damping_normal: &wall_damping_normal
+        description: the particle-wall normal damping gamma_n (1/s) must be a number >= 0, or null for the particles' (contact.damping_normal)
+        type: [number, "null"]
+        minimum: 0
+        default: null
+      damping_tangential: &wall_damping_tangential
+        description: the particle-wall tangential damping gamma_t (1/s) must be a number >= 0, or null for the particles' (contact.damping_tangential)
+        type: [number, "null"]
+        minimum: 0
+        default: null
+      rigid:
+        description: rigid must be true (walls that do not deform, adding 0 to the effective moduli's sums) or false
+        type: boolean
+        default: false
+      per_wall:
+        description: per_wall must be a mapping from wall labels (x_min, x_max, y_min, y_max, z_min, z_max) to a wall's own material
+        type: object
+        additionalProperties: false
+        default: {}
+        properties:
+          x_min: &wall_override
+            description: a wall's own material must be null or a mapping of youngs_modulus, poisson_ratio, shear_modulus, friction, damping_normal, damping_tangential, rigid
+            type: [object, "null"]
+            additionalProperties: false
+            default: null
+            properties:
+              youngs_modulus: *wall_youngs_modulus
+              poisson_ratio: *wall_poisson_ratio
+              shear_modulus: *wall_shear_modulus
+              friction: *wall_friction
+              damping_normal: *wall_damping_normal
+              damping_tangential: *wall_damping_tangential
+              rigid:
+                description: a wall's rigid must be true, false, or null for wall_material.rigid
+                type: [boolean, "null"]
+                default: null
+          x_max: *wall_override
+          y_min: *wall_override
+          y_max: *wall_override
+          z_min: *wall_override
+          z_max: *wall_override
 
   gravity:
     description: gravity (m/s^2) must be a list of 3 finite numbers

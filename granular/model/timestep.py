@@ -1,9 +1,11 @@
 """Contact time scales, the ``auto`` time step and the stability bound of each integrator.
 
 Units: SI (s, m, kg, N/m). Stiffnesses are those of the contact law in :mod:`granular.engine.contact`:
-``k_n = kn_coef R_ij`` (Hooke), ``dF/dh = 1.5 kn_coef sqrt(R_ij h)`` (Hertz), and the
-tangential ``k_t = kt_coef sqrt(R_ij h)``, with ``kn_coef = (2/3) E/(1-nu^2)`` and
-``kt_coef = (8/3) G/(2-nu)`` (docs/physics.md, "Contact law").
+``k_n = kn R_ij`` (Hooke), ``dF/dh = 1.5 kn sqrt(R_ij h)`` (Hertz), and the tangential
+``k_t = kt sqrt(R_ij h)``, with ``kn``, ``kt`` of the contact's two materials
+(:mod:`granular.model.materials`; docs/physics.md, "Contact law"). Every kind of contact a
+scene has (particle-particle, and particle-wall for each wall) is checked, so a stiffer wall,
+a rigid one above all, may set the step.
 
 The stability bound is derived, not quoted: for each contact mode (normal; tangential with the
 sphere's rolling inertia) the one-step map of the scheme applied to ``x'' = -w^2 x - 2 zeta w x'``
@@ -25,6 +27,8 @@ from functools import lru_cache
 from math import comb, pi, sqrt
 
 import numpy as np
+
+from .materials import describe_wall, pair_coefficients, wall_coefficients
 
 GEAR5_CORRECTOR = (3.0 / 16.0, 251.0 / 360.0, 1.0, 11.0 / 18.0, 1.0 / 6.0, 1.0 / 60.0)
 """Gear's corrector for a 2nd-order equation with velocity-dependent forces (Allen & Tildesley, App. E)."""
@@ -57,13 +61,6 @@ def default_dt_fraction(scheme):
 
 class TimeStepError(ValueError):
     """An explicit time step above the stability bound."""
-
-
-def law_coefficients(material):
-    """``(kn_coef, kt_coef)`` in Pa: ``(2/3) E/(1-nu^2)`` and ``(8/3) G/(2-nu)`` (Eq. 5)."""
-    nu = material.poisson_ratio
-    return (2.0 / 3.0 * material.youngs_modulus / (1.0 - nu * nu),
-            8.0 / 3.0 * material.shear_modulus / (2.0 - nu))
 
 
 def _one_step_matrix(scheme, w, zeta):
@@ -110,6 +107,22 @@ class TimeScales:
     bound: float               # largest stable dt of the chosen scheme, one contact (s)
     impact_velocity: float     # speed used for the Hertz estimates (m/s)
     packing_bound: float       # the same for a packing of COORDINATION contacts (s)
+    stiffest: str = "particle-particle"   # the contact that sets the packing bound, or
+    #                                       the contact period where that is shorter
+    particle_dt: float = 0.0   # what dt: auto would be with the particles' contacts alone (s)
+
+    @property
+    def wall_limited(self):
+        """True when a wall's contacts, not the particles' own, set the time step."""
+        return self.stiffest != "particle-particle"
+
+    def limited_by(self):
+        """A clause for messages: which contact sets the step, and by how much a wall's
+        shortens it."""
+        if not self.wall_limited:
+            return "set by the particle-particle contacts"
+        return (f"set by the contacts with {self.stiffest}, which is stiffer than the "
+                f"particles' own contacts (they alone would allow {self.particle_dt:.3g} s)")
 
 
 def impact_velocity(scene, position, velocity, radius):
@@ -127,35 +140,48 @@ def impact_velocity(scene, position, velocity, radius):
 
 
 def time_scales(scene, position, velocity, radius, mass):
-    """Contact period, frequencies and the stability bound of a scene's particles."""
-    kn_coef, kt_coef = law_coefficients(scene.material)
+    """Contact period, frequencies and the stability bound of a scene's particles: the
+    stiffest of their contacts with each other and with each wall the scene may have (a wall
+    of its own material has its own stiffness and damping, :mod:`granular.model.materials`)."""
     hertz = scene.contact.alpha == 1.5
     v_imp = impact_velocity(scene, position, velocity, radius)
     # m_ij/R_ij of any pair is a weighted mean of the partners' m/R, so the particle with the
     # smallest m/R sets the stiffest contact: against a wall (m_ij = m, R_ij = R) or against
-    # its twin (m/2, R/2). Both are equal for Hooke; for Hertz the twin is the faster one.
+    # its twin (m/2, R/2). Both are equal for Hooke at equal kn; for Hertz the twin is the
+    # faster one.
     i = int(np.argmin(mass / radius))
     m0, r0 = float(mass[i]), float(radius[i])
     h_ref = scene.guard.max_overlap_fraction * r0    # the largest overlap a run may reach
-    t_c, w_n = np.inf, 0.0
-    for m, r in ((m0, r0), (0.5 * m0, 0.5 * r0)):
-        if hertz:
-            estar = 0.75 * kn_coef
-            h_imp = (5.0 * m * v_imp ** 2 / (4.0 * kn_coef * sqrt(r))) ** 0.4
-            t_c = min(t_c, 2.87 * (m * m / (r * estar * estar * v_imp)) ** 0.2)
-            w_n = max(w_n, sqrt(1.5 * kn_coef * sqrt(r * max(h_ref, h_imp)) / m))
-        else:
-            w = sqrt(kn_coef * r / m)
-            damp = 0.5 * scene.contact.damping_normal
-            t_c = min(t_c, pi / sqrt(max(w * w - damp * damp, 1e-300)))
-            w_n = max(w_n, w)
-    # tangential: the twin pair, each sphere free to roll: 1/m_eff = 2 (1/m + R^2/I) = 7/m
-    w_t = sqrt(7.0 * kt_coef * sqrt(0.5 * r0 * h_ref) / m0) if scene.frictional else 0.0
+    # (name, m_ij, R_ij, coefficients, 1/m_eff of the tangential mode times m0): the twin
+    # pair, each sphere free to roll, 2 (1/m + R^2/I) = 7/m; a sphere rolling on a wall 3.5/m
+    contacts = [("particle-particle", 0.5 * m0, 0.5 * r0, pair_coefficients(scene), 7.0)]
+    contacts += [(f"wall {lb} ({describe_wall(scene, lb)})", m0, r0, wall_coefficients(scene, lb),
+                  3.5) for lb in scene.wall_labels]
     scheme = scene.integrator.scheme
-    c = scene.contact
-    bound = _bound(scheme, w_n, c.damping_normal, w_t, c.damping_tangential, 1)
-    packing = _bound(scheme, w_n, c.damping_normal, w_t, c.damping_tangential, COORDINATION)
-    return TimeScales(t_c, w_n, w_t, bound, v_imp, packing)
+    frictional = scene.frictional
+    rows = []
+    for name, m, r, c, rolling in contacts:
+        if hertz:
+            estar = 0.75 * c.kn
+            t_c = 2.87 * (m * m / (r * estar * estar * v_imp)) ** 0.2
+            h_imp = (5.0 * m * v_imp ** 2 / (4.0 * c.kn * sqrt(r))) ** 0.4
+            w_n = sqrt(1.5 * c.kn * sqrt(r * max(h_ref, h_imp)) / m)
+        else:
+            w_n = sqrt(c.kn * r / m)
+            damp = 0.5 * c.gamma_n
+            t_c = pi / sqrt(max(w_n * w_n - damp * damp, 1e-300))
+        # the tangential spring at the largest overlap
+        w_t = sqrt(rolling * c.kt * sqrt(r * h_ref) / m0) if frictional else 0.0
+        rows.append((name, t_c, w_n, w_t, _bound(scheme, w_n, c.gamma_n, w_t, c.gamma_t, 1),
+                     _bound(scheme, w_n, c.gamma_n, w_t, c.gamma_t, COORDINATION)))
+    t_c = min(r[1] for r in rows)
+    fraction = scene.integrator.auto_fraction
+    # the contact whose auto step is the shortest; ties go to the particles' own
+    dts = [min(fraction * r[1], r[5]) for r in rows]
+    k = int(np.argmin(dts))
+    return TimeScales(t_c, max(r[2] for r in rows), max(r[3] for r in rows),
+                      min(r[4] for r in rows), v_imp, min(r[5] for r in rows), rows[k][0],
+                      dts[0])
 
 
 def _bound(scheme, w_n, gamma_n, w_t, gamma_t, z):
@@ -190,5 +216,5 @@ def choose_dt(scene, position, velocity, radius, mass):
             f"stability bound of this scene is {ts.bound:.4g} s (stiffest contact: "
             f"w_n = {ts.omega_normal:.4g} rad/s, w_t = {ts.omega_tangential:.4g} rad/s, "
             f"contact period {ts.contact_period:.4g} s); use a dt below it, e.g. "
-            f"{auto_dt(scene, ts):.3g} s (what dt: auto gives)")
+            f"{auto_dt(scene, ts):.3g} s (what dt: auto gives, {ts.limited_by()})")
     return float(dt), ts

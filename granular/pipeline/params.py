@@ -7,11 +7,13 @@ from ..model.scene import Scene
 
 STAGE_SECTIONS = {
     # generate records the contacts of the initial state, whose forces follow the law
-    "generate": ("particles", "material", "contact", "box"),
-    "settle": ("particles", "material", "contact", "box", "gravity", "integrator", "settle",
-               "guard"),
-    "compact": ("material", "contact", "gravity", "integrator", "compact", "guard"),
-    "trajectory": ("particles", "material", "contact", "box", "gravity", "integrator", "guard"),
+    "generate": ("particles", "material", "contact", "box", "wall_material"),
+    "settle": ("particles", "material", "contact", "box", "wall_material", "gravity",
+               "integrator", "settle", "guard"),
+    "compact": ("material", "contact", "wall_material", "gravity", "integrator", "compact",
+                "guard"),
+    "trajectory": ("particles", "material", "contact", "box", "wall_material", "gravity",
+                   "integrator", "guard"),
 }
 
 
@@ -49,6 +51,8 @@ STAGE_CODE = {
     "study-deep-column": ("granular.studies.stability.stages:run_column",),
     "study-stability-table": ("granular.studies.stability.stages:run_table",),
     "study-sensitivity": ("granular.studies.sensitivity.stages:run_sensitivity",),
+    "study-janssen-columns": ("granular.studies.janssen.stages:run_columns",),
+    "study-janssen": ("granular.studies.janssen.stages:run_summary",),
 }
 """The code of each stage, by its entry points (``"module:function"``): what its fingerprint
 follows (:mod:`granular.io.provenance`). A paper figure's is :func:`figure_code`'s."""

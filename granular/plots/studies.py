@@ -13,6 +13,7 @@ import numpy as np
 from matplotlib import ticker
 from matplotlib.lines import Line2D
 
+from ..analysis.janssen import apparent_mass
 from ..analysis.quantities import FIELD_QUANTITIES, QUANTITIES
 from ..analysis.tables import summary
 from . import style as F
@@ -227,3 +228,51 @@ def sensitivity(ds, out):
             F._save(fig, out, F._sources(ds))
         finally:
             plt.close(fig)
+
+
+def janssen(ds, out):
+    """The Janssen study (``janssen.nc``): the apparent mass on the bottom against the filled
+    mass for each lateral wall friction, with the bottom lowered (filled markers, Janssen's
+    fitted saturation as a line, m_s dashed) and as settled (open markers), and the
+    hydrostatic line M_app = M (left); the fitted K per wall friction with its standard
+    error for both states (right). Writes the PNG ``out``."""
+    F._require(ds, ("filled_mass", "bottom_force", "bottom_force_lowered", "column_weight",
+                    "saturation_mass", "k_ratio", "fit_state"), "Janssen figure")
+    states = ds["fit_state"].values.astype(str)
+    fit_mu = ds["fit_wall_friction"].values
+    mus = sorted(set(fit_mu.tolist()))
+    mu_col = ds["wall_friction"].values
+    g = ds["column_weight"].values / ds["filled_mass"].values
+    with F._figure("janssen") as fig:
+        left, right = fig.subplots(1, 2, width_ratios=[1.6, 1.0])
+        top = float(ds["filled_mass"].max()) * 1.05
+        left.plot([0, top], [0, top], ":", color="0.5", label="hydrostatic, M_app = M")
+        grid = np.linspace(0.0, top, 200)
+        for k, mu in enumerate(mus):
+            c = F.COLORS[k]
+            sel = mu_col == mu
+            m = ds["filled_mass"].values[sel]
+            left.plot(m, ds["bottom_force_lowered"].values[sel] / g[sel], "o", color=c,
+                      label=f"μ_w = {mu:g}")
+            left.plot(m, ds["bottom_force"].values[sel] / g[sel], "o", mfc="none", color=c)
+            i = int(np.flatnonzero((states == "bottom lowered") & (fit_mu == mu))[0])
+            m_s = float(ds["saturation_mass"].values[i])
+            left.plot(grid, apparent_mass(grid, m_s), "-", color=c, lw=0.8)
+            left.axhline(m_s, color=c, lw=0.5, ls="--")
+        left.set_xlim(0, top)
+        left.set_ylim(0, top * 0.85)
+        left.set_xlabel("filled mass M (kg)")
+        left.set_ylabel("apparent mass W_bottom/g (kg)")
+        left.legend(loc="upper left", title="● bottom lowered, ○ settled")
+        for state, mk, face in (("bottom lowered", "o", None), ("settled", "o", "none")):
+            sel = states == state
+            right.errorbar(fit_mu[sel], ds["k_ratio"].values[sel],
+                           yerr=ds["k_ratio_se"].values[sel], fmt=mk, mfc=face,
+                           color=F.COLORS[0] if face is None else "0.4", capsize=2,
+                           label=state)
+        right.set_xlabel("wall friction μ_w")
+        right.set_ylabel("Janssen's K (fitted)")
+        right.set_xlim(0, max(mus) * 1.2)
+        right.set_ylim(0, None)
+        right.legend(loc="best")
+        F._save(fig, out, F._sources(ds))

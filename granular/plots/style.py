@@ -45,6 +45,7 @@ FIGSIZE = {
     "walls_vs_mu": (3.5, 3.0),
     "solid_fraction_vs_mu": (3.5, 2.6),
     "stress_ensemble": (7.2, 5.6),
+    "janssen": (7.0, 2.9),
 }
 """Figure sizes (width, height) in inches, by function (or sweep file) name."""
 

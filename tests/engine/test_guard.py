@@ -14,7 +14,8 @@ from granular.io import datasets
 from granular.model import generate
 from granular.pipeline import simulation
 from granular.model.scene import Scene
-from granular.model.timestep import law_coefficients, stability_limit, time_scales
+from granular.model.materials import law_coefficients
+from granular.model.timestep import stability_limit, time_scales
 
 import scenes
 

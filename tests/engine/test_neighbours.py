@@ -395,7 +395,7 @@ def test_wall_mask_marks_the_walls_within_the_skin():
     xi = np.ones((4, 2, 3))
     mask = np.full(4, -1, dtype=np.int64)
     walls = state.Walls(normal, offset, np.zeros(2), np.zeros((2, 3)), offset.copy(), offset,
-                        mask, xi, np.zeros((2, 3)), np.zeros(1))
+                        mask, xi, np.zeros((2, 3)), np.zeros(1), np.zeros((2, 5)))
     nl = state.Neighbours(np.zeros(5, dtype=np.int64), np.zeros(0, dtype=np.int64),
                           np.zeros((0, 3)), ref, skin)
     neighbours.wall_mask(walls, nl, radius)
@@ -411,7 +411,8 @@ def test_walls_moved_at_half_the_skin():
         o0 = np.array([1.0, 0.0])
         return state.Walls(np.zeros((2, 3)), o0, speed, np.zeros((2, 3)), o0.copy(),
                            np.array([1.0, 0.0]), np.zeros(1, dtype=np.int64),
-                           np.zeros((0, 2, 3)), np.zeros((2, 3)), np.zeros(1))
+                           np.zeros((0, 2, 3)), np.zeros((2, 3)), np.zeros(1),
+                           np.zeros((2, 5)))
     moving = walls(np.array([-2.0, 0.0]))
     assert not neighbours.walls_moved(moving, 0.0499, 0.2)
     assert neighbours.walls_moved(moving, 0.0501, 0.2)

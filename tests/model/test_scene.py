@@ -24,6 +24,9 @@ PAPER = {
     "contact": {"alpha": 1.0, "friction": 0.0, "damping_normal": 60.0, "damping_tangential": 10.0},
     "box": {"lower": [0.0, 0.0, 0.0], "upper": [0.7, 0.6, None],
             "walls": ["x_min", "x_max", "y_min", "y_max", "z_min"]},
+    "wall_material": {"youngs_modulus": None, "poisson_ratio": None, "shear_modulus": None,
+                      "friction": None, "damping_normal": None, "damping_tangential": None,
+                      "rigid": False, "per_wall": {lb: None for lb in WALL_LABELS}},
     "gravity": [0.0, 0.0, -9.81],
     "integrator": {"scheme": "gear5", "dt": "auto", "dt_fraction": None, "max_impact_velocity": None, "skin": None},
     "settle": {"kinetic_energy_threshold": 1.0e-3, "energy": "total", "window": 0.5, "max_time": 30.0, "sample_interval": 0.01,
@@ -287,7 +290,9 @@ def test_schema_is_strict_and_works_with_a_plain_validator():
                 walk(v)
 
     walk(schema)
-    assert len(objects) == 11 and all(o.get("additionalProperties") is False for o in objects)
+    # (the six walls of wall_material.per_wall share one mapping, a YAML alias)
+    assert len({id(o) for o in objects}) == 14
+    assert all(o.get("additionalProperties") is False for o in objects)
     assert all("description" in sub for o in objects for sub in o["properties"].values())
     plain = jsonschema.Draft202012Validator(schema)  # what the Snakemake workflow uses
     assert plain.is_valid(PAPER) and plain.is_valid(Scene.from_mapping(TWO_SPHERES).to_mapping())
@@ -314,7 +319,11 @@ def _leaves(node, path=()):
 LEAVES = list(_leaves(DEFAULT))
 NULLABLE = {("particles", "total_mass"), ("particles", "explicit"), ("box", "upper", 2),
             ("integrator", "max_impact_velocity"), ("integrator", "skin"), ("checkpoint", "interval"),
-            ("integrator", "dt_fraction"), ("guard", "max_energy_jump")}
+            ("integrator", "dt_fraction"), ("guard", "max_energy_jump"),
+            *(("wall_material", k) for k in ("youngs_modulus", "poisson_ratio", "shear_modulus",
+                                             "friction", "damping_normal", "damping_tangential")),
+            *(("wall_material", "per_wall", lb) for lb in WALL_LABELS)}
+BOOLEAN = {("wall_material", "rigid")}
 VALID_TEXT = {("name",): lambda t: re.fullmatch(r"[A-Za-z0-9_.-]+", t) is not None,
               ("integrator", "scheme"): lambda t: t in ("gear5", "verlet"),
               ("integrator", "dt"): lambda t: t == "auto",
@@ -367,6 +376,13 @@ OUT_OF_RANGE = {
     ("compact", "sample_interval"): _NONPOS | _gt(1.0),
     ("guard", "max_overlap_fraction"): _NONPOS | _gt(2.0) | st.just(2.0),
     ("guard", "max_energy_jump"): _NONPOS,
+    ("wall_material", "youngs_modulus"): _NONPOS,
+    ("wall_material", "shear_modulus"): _NONPOS,
+    ("wall_material", "poisson_ratio"): st.floats(max_value=-1, allow_infinity=False)
+    | st.floats(min_value=0.5, allow_infinity=False),
+    ("wall_material", "friction"): _lt(0.0),
+    ("wall_material", "damping_normal"): _lt(0.0),
+    ("wall_material", "damping_tangential"): _lt(0.0),
 }
 NUMBERS = st.integers() | st.floats(allow_nan=False, allow_infinity=False)
 
@@ -375,9 +391,11 @@ def _bad_value(path):
     default = DEFAULT
     for part in path:
         default = default[part]
-    options = [st.booleans(), st.sampled_from([math.nan, math.inf, -math.inf]),
+    options = [st.sampled_from([math.nan, math.inf, -math.inf]),
                st.dictionaries(st.sampled_from(["a", "bad key"]), st.integers(), min_size=1),
                st.lists(st.text(max_size=3), min_size=1)]
+    if path not in BOOLEAN:
+        options.append(st.booleans())
     if path not in NULLABLE:
         options.append(st.none())
     if isinstance(default, str):
@@ -387,7 +405,7 @@ def _bad_value(path):
             options.append(NUMBERS)
     else:
         options.append(st.text(max_size=8))
-    if isinstance(default, int):
+    if isinstance(default, int) and path not in BOOLEAN:
         options.append(st.floats() | st.integers(-5, 5).map(float))  # even 3.0 is not an integer
     if path == ("particles", "explicit"):
         options.append(NUMBERS)
@@ -396,7 +414,7 @@ def _bad_value(path):
 
 
 def test_leaf_list_covers_every_section():
-    assert len(LEAVES) == 49 and {p[0] for p in LEAVES} == set(PAPER)
+    assert len(LEAVES) == 62 and {p[0] for p in LEAVES} == set(PAPER)
 
 
 @settings(max_examples=200, deadline=None)

@@ -86,7 +86,8 @@ def test_smoke_run_produces_every_target_as_contract_datasets(smoke_runs):
         assert (res / "sweeps" / "smoke" / f).stat().st_size > 0
     for f in ("tables/stress_tensors.csv", "tables/stress_tensors.md",
               "tables/stress_tensors.png", "tables/stress_ensemble.nc", "catalog.csv",
-              "studies/sensitivity.nc", "studies/sensitivity.md", "studies/sensitivity.png"):
+              "studies/sensitivity.nc", "studies/sensitivity.md", "studies/sensitivity.png",
+              "studies/janssen.nc", "studies/janssen.md", "studies/janssen.png"):
         assert (res / f).stat().st_size > 0
     for scene in smoke["run"]:         # the ensembles' other members
         seeds = smoke["scenes"][scene]["seeds"]
@@ -290,7 +291,9 @@ def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
                 "paper_reference": 1, "stress_table": 1, "catalog": 1, "all": 1,
                 "study_analytic": 1, "study_compaction": 1, "study_error_vs_runtime": 1,
                 "study_stability_cases": 1, "study_deep_column": 1, "study_stability": 1,
-                "study_sensitivity": 1}
+                "study_sensitivity": 1,
+                "study_janssen_columns": len(base["studies"]["janssen"]["wall_friction"]),
+                "study_janssen": 1}
     assert counts == expected
 
 

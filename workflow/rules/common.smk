@@ -276,6 +276,14 @@ def study_stability_inputs(wildcards=None):
     return out
 
 
+JANSSEN = STUDIES["janssen"]
+
+
+def janssen_columns(wildcards=None):
+    """The Janssen study's column files, one per lateral wall friction."""
+    return [f"{STUDY_DIR}/janssen/mu{mu:g}.nc" for mu in JANSSEN["wall_friction"]]
+
+
 def study_targets():
     """The studies' final files."""
     if not STUDIES["enabled"]:
@@ -284,6 +292,8 @@ def study_targets():
     out += [f"{STUDY_DIR}/stability.{e}" for e in ("nc", "md")]
     if SENSITIVITY is not None:
         out += [f"{STUDY_DIR}/sensitivity.{e}" for e in ("nc", "md", "png")]
+    if JANSSEN["enabled"]:
+        out += [f"{STUDY_DIR}/janssen.{e}" for e in ("nc", "md", "png")]
     return out
 
 
@@ -297,6 +307,8 @@ def study_dataset_targets():
         out.append(f"{STUDY_DIR}/sensitivity.nc")
         for c in ("initial", "settled", "compaction"):
             out += sensitivity_files(c)(None)
+    if JANSSEN["enabled"]:
+        out += janssen_columns() + [f"{STUDY_DIR}/janssen.nc"]
     return sorted(set(out))
 
 

@@ -90,6 +90,49 @@ rule study_sensitivity:
         "../scripts/study_sensitivity.py"
 
 
+rule study_janssen_columns:
+    output:
+        f"{STUDY_DIR}/janssen/mu{{wall_friction}}.nc",
+    log:
+        f"{STUDY_DIR}/logs/janssen_mu{{wall_friction}}.log",
+    benchmark:
+        f"{STUDY_DIR}/benchmarks/janssen_mu{{wall_friction}}.tsv"
+    params:
+        code=code_of("study-janssen-columns"),
+        side=JANSSEN["side"],
+        heights=JANSSEN["heights"],
+        particle_friction=JANSSEN["particle_friction"],
+        seed=JANSSEN["seed"],
+        max_time=JANSSEN["max_time"],
+    script:
+        "../scripts/study_janssen_columns.py"
+
+
+rule study_janssen:
+    input:
+        janssen_columns(),
+    output:
+        nc=f"{STUDY_DIR}/janssen.nc",
+        md=report(
+            f"{STUDY_DIR}/janssen.md",
+            caption="../report/study_janssen.rst",
+            category="studies",
+        ),
+        png=report(
+            f"{STUDY_DIR}/janssen.png",
+            caption="../report/study_janssen.rst",
+            category="studies",
+        ),
+    log:
+        f"{STUDY_DIR}/logs/janssen.log",
+    benchmark:
+        f"{STUDY_DIR}/benchmarks/janssen.tsv"
+    params:
+        code=code_of("study-janssen"),
+    script:
+        "../scripts/study_janssen.py"
+
+
 rule study_stability_cases:
     output:
         f"{STUDY_DIR}/stability_cases.nc",

@@ -132,7 +132,7 @@ properties:
     type: object
     default: {}
     additionalProperties: false
-    description: the error-versus-run-time study and the stability suite (workflow/rules/studies.smk)
+    description: the error-versus-run-time study, the stability suite, the sensitivity and Janssen studies (workflow/rules/studies.smk)
     properties:
       enabled: {type: boolean, default: true, description: run the studies}
       analytic:
@@ -179,6 +179,31 @@ properties:
             default: []
             items: {type: number, exclusiveMinimum: 0}
             description: representative-sphere radii (m) compared with analysis.spheres.radius on the field
+      janssen:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: Janssen's columns, a validation of walls of their own friction (results/studies/janssen.*)
+        properties:
+          enabled: {type: boolean, default: true, description: run the Janssen study}
+          side: {type: number, exclusiveMinimum: 0, default: 0.4, description: side D of the square columns (m)}
+          heights:
+            type: array
+            minItems: 2
+            uniqueItems: true
+            items: {type: number, exclusiveMinimum: 0}
+            default: [1, 2, 4, 6, 8]
+            description: nominal fill heights in units of D (at least 2)
+          wall_friction:
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: number, exclusiveMinimum: 0}
+            default: [0.1, 0.3, 0.5]
+            description: friction coefficients of the lateral walls, one job each
+          particle_friction: {type: number, minimum: 0, default: 0.5, description: the particles' (and the floor's) friction coefficient}
+          seed: {type: integer, minimum: 0, default: 1, description: generator seed of every column}
+          max_time: {type: number, exclusiveMinimum: 0, default: 20.0, description: longest settling time of a column (s)}
       deep_column:
         type: object
         default: {}

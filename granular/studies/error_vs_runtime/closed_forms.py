@@ -5,7 +5,7 @@ Units: SI (m, kg, s, Pa). Contact law as in :mod:`granular.engine.contact`.
 
 import math
 
-from ...model.timestep import law_coefficients
+from ...model.materials import law_coefficients
 
 
 def kn_coef(material):

@@ -14,7 +14,8 @@ from ...engine.engine import Engine, WallSet
 from ...model import generate
 from ...model.mapping import deep_merge
 from ...model.scene import Scene
-from ...model.timestep import law_coefficients, time_scales
+from ...model.materials import law_coefficients
+from ...model.timestep import time_scales
 from ..scenes import explicit_scene
 
 FACTOR = 3.0
