@@ -11,6 +11,13 @@ not (the model's time-step constants, for example). A change to one of them star
 cache (and the folders of earlier sources are removed); a change anywhere else (a figure, a
 table, a study, the engine's Python side) recompiles nothing.
 
+A first run compiles the kernels, a minute or two, once per machine (per source): the first
+engine of a process calls :func:`compile_once`, which, when the folder holds no compiled
+kernels of its kind yet, takes an exclusive lock, says so ("compiling the DEM kernels, first
+run only"), compiles them on a tiny scene and marks the folder. Jobs started at the same
+time wait on that lock and then load what the first compiled, instead of each compiling the
+same kernels.
+
 numba's cache is not safe for processes that compile at once (numba issue #4807): saving a
 new overload of a kernel reads the index, takes the first free data-file number, writes the
 index and then the data. Two processes saving different overloads of one kernel together
@@ -181,3 +188,68 @@ def lock_numba_cache():
         cache_file.save = _locked(cache_file.save, exclusive=True)
         cache_file.load = _locked(cache_file.load, exclusive=False)
     return True
+
+
+COMPILE_LOCK = ".granular-compile.lock"
+"""The lock held while a process compiles the kernels (apart from the save/load lock, which
+numba's saves take inside it)."""
+_compiled = set()
+
+
+def compile_once(kind, warm, log, folder=None):
+    """Make sure the kernels of ``kind`` (a name: ``"serial"``, ``"parallel"``) are compiled
+    into the cache ``folder`` (numba's, by default) once: when the folder has no mark
+    ``.granular-compiled-<kind>``, hold :data:`COMPILE_LOCK`, look again (another process may
+    have compiled them meanwhile), and else log "compiling the DEM kernels (<kind>), first
+    run only", run ``warm()`` (which compiles and saves them), mark the folder and log the
+    time it took. Returns the seconds spent compiling, 0.0 when there was nothing to do.
+    Once per process and kind; without a cache folder or ``fcntl``, ``warm`` is not called
+    (the kernels then compile where they are first used, as numba alone does)."""
+    import time
+    if kind in _compiled:
+        return 0.0
+    _compiled.add(kind)
+    if folder is None:
+        import numba
+        folder = numba.config.CACHE_DIR
+    if not folder or not os.path.isdir(folder):
+        return 0.0
+    mark = os.path.join(folder, f".granular-compiled-{kind}")
+    if os.path.exists(mark):
+        return 0.0
+    try:
+        import fcntl
+        fd = os.open(os.path.join(folder, COMPILE_LOCK), os.O_RDWR | os.O_CREAT, 0o666)
+    except (ImportError, OSError):
+        return 0.0
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX)
+        except OSError:
+            pass                      # a file system without locks: compile unlocked
+        if os.path.exists(mark):
+            return 0.0                # compiled by a job that held the lock before us
+        _say(log, f"compiling the DEM kernels ({kind}), first run only: a minute or two, "
+                  "once per machine and version")
+        start = time.perf_counter()
+        try:
+            warm()
+        except Exception as exc:      # the kernels then compile where they are first used
+            log.warning("compiling the DEM kernels ahead failed (%s: %s); they compile where "
+                        "first used", type(exc).__name__, exc)
+            return time.perf_counter() - start
+        took = time.perf_counter() - start
+        with open(mark, "w", encoding="utf-8") as fh:
+            fh.write(f"{took:.1f} s\n")
+        _say(log, f"compiled the DEM kernels ({kind}) in {took:.0f} s")
+        return took
+    finally:
+        os.close(fd)
+
+
+def _say(log, message):
+    """``message`` to the log and, where the log is a file (a workflow job's), to the
+    terminal too."""
+    log.info(message)
+    if sys.stderr is not sys.__stderr__ and sys.__stderr__ is not None:
+        print(message, file=sys.__stderr__, flush=True)

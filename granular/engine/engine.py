@@ -19,9 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.materials import pair_coefficients, wall_coefficients
-from ..model.scene import WALL_LABELS, defaults, wall_normal, wall_sign
+from ..model.generate import explicit_particles
+from ..model.scene import WALL_LABELS, Scene, defaults, wall_normal, wall_sign
 from ..model.timestep import auto_dt, choose_dt, time_scales
-from . import allocator, neighbours, parallel, state
+from . import allocator, cache, neighbours, parallel, state
 from .contact import count_contacts, forces
 from .integrate import SCHEMES, advance, elastic_energy, kinetic_energy, rebuild_list
 from .status import Status
@@ -130,6 +131,7 @@ class Engine:
     def __init__(self, scene, particles, walls=None, dt=None, max_energy_jump=None,
                  align=None):
         allocator.keep_large_arrays_mapped()    # rebuilds' freed lists leave the resident set
+        cache.compile_once("engine", _warm_up, log)   # one process per machine compiles
         self.scene = scene
         self.particles = state.particles(*(particles[k] for k in (
             "position", "velocity", "angular_velocity", "radius", "mass")))
@@ -615,6 +617,23 @@ class Engine:
         s.update(contacts)
         s["wall_force"] = on_walls
         return s
+
+
+def _warm_up():
+    """Run every kernel an engine uses once, on two frictional spheres touching the floor
+    and a side wall, so that numba compiles and caches them all
+    (:func:`granular.engine.cache.compile_once`)."""
+    sc = Scene.from_mapping({
+        "particles": {"explicit": {"position": [[0.03, 0.05, 0.0299], [0.05, 0.05, 0.09]],
+                                   "radius": 0.03, "overlap_tolerance": 0.01}},
+        "box": {"lower": [0.0, 0.0, 0.0], "upper": [0.1, 0.1, None],
+                "walls": ["x_min", "z_min"]},
+        "contact": {"friction": 0.3}, "checkpoint": {"interval": None}})
+    eng = Engine(sc, explicit_particles(sc))
+    eng.run(4 * eng.dt, 2 * eng.dt)
+    eng.place_wall("z_max", -0.01)
+    eng.run(4 * eng.dt, 2 * eng.dt)
+    eng.full_state()
 
 
 _GOOD = {"position": "pos", "velocity": "vel", "angular_velocity": "omega"}

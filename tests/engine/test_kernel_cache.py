@@ -3,6 +3,7 @@ kernel or to a module a kernel imports starts a fresh cache; a change anywhere e
 nothing anew."""
 
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -190,3 +191,59 @@ def test_a_file_system_without_locks_still_caches(tmp_path, monkeypatch):
     f.save(("sig", 1), "code")
     assert f.load(("sig", 1)) == "code"
     assert (tmp_path / kc.LOCK_NAME).exists()
+
+
+# -- compiled once per machine --------------------------------------------------------
+
+_COMPILER = """
+import logging, os, sys, time
+from granular.engine.cache import compile_once
+logging.basicConfig(level=logging.INFO, format="%(message)s")
+folder, start = sys.argv[1], float(sys.argv[2])
+while time.time() < start:
+    time.sleep(0.005)
+
+def warm():
+    with open(os.path.join(folder, "compiled_by"), "a") as fh:
+        fh.write(f"{os.getpid()}\\n")
+    time.sleep(1.5)
+
+took = compile_once("test", warm, logging.getLogger("granular"), folder)
+print(f"{took:.3f}")
+"""
+
+
+def test_jobs_started_together_compile_once_and_the_compiler_says_so(tmp_path):
+    """Three processes reach their first engine at the same moment on a cold cache: one
+    compiles (its warm-up runs once), saying so with the time it took; the others wait on
+    the lock, then find the folder marked and compile nothing, silently."""
+    import subprocess
+    import sys
+    import time
+    start = time.time() + 2.0
+    procs = [subprocess.Popen([sys.executable, "-c", _COMPILER, str(tmp_path), str(start)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for _ in range(3)]
+    out = [p.communicate(timeout=60) for p in procs]
+    assert all(p.returncode == 0 for p in procs), out
+    assert len((tmp_path / "compiled_by").read_text().split()) == 1
+    took = sorted(float(o.strip()) for o, _ in out)
+    assert took[:2] == [0.0, 0.0] and took[2] >= 1.5
+    said = [e for _, e in out if "compiling the DEM kernels (test), first run only" in e]
+    assert len(said) == 1 and re.search(r"compiled the DEM kernels \(test\) in \d+ s", said[0])
+    assert (tmp_path / ".granular-compiled-test").exists()
+
+
+def test_a_warm_cache_compiles_nothing_and_says_nothing(tmp_path, caplog):
+    """With the folder marked, the warm-up is not run and nothing is logged; a kind is
+    looked at once per process."""
+    import logging
+    (tmp_path / ".granular-compiled-warm").write_text("1 s\n")
+    calls = []
+    with caplog.at_level(logging.INFO, logger="granular"):
+        assert kc.compile_once("warm", lambda: calls.append(1), logging.getLogger("granular"),
+                               str(tmp_path)) == 0.0
+    assert not calls and not caplog.records
+    (tmp_path / ".granular-compiled-warm").unlink()
+    assert kc.compile_once("warm", lambda: calls.append(1), logging.getLogger("granular"),
+                           str(tmp_path)) == 0.0 and not calls        # once per process

@@ -100,8 +100,9 @@ def test_a_sphere_slides_into_rolling_at_the_walls_friction(explicit_scene, samp
     slip = v - w * R
     k = int(np.argmax(slip <= 0.0))
     t_cross = t[k - 1] + (t[k] - t[k - 1]) * slip[k - 1] / (slip[k - 1] - slip[k])
-    assert t_cross == pytest.approx(t_star, rel=5e-3)
-    assert v[-1] == pytest.approx(5.0 / 7.0 * v0, rel=1e-2)
+    assert t_cross == pytest.approx(t_star, rel=1e-3)
+    assert v[-1] == pytest.approx(5.0 / 7.0 * v0, rel=1e-3)
+    assert w[-1] * R == pytest.approx(v[-1], rel=1e-3)      # rolling without slip
 
 
 def _packing(friction_lateral):
