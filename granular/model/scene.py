@@ -32,6 +32,7 @@ import numpy as np
 import yaml
 
 from .mapping import deep_merge
+from .materials import wall_properties
 from .timestep import default_dt_fraction
 
 WALL_LABELS = ("x_min", "x_max", "y_min", "y_max", "z_min", "z_max")
@@ -275,12 +276,8 @@ class Scene:
     @property
     def frictional(self) -> bool:
         """True when a friction coefficient is > 0: the particles' or any wall's."""
-        if self.contact.friction > 0:
-            return True
-        wm = self.wall_material
-        return any((own.friction if own is not None and own.friction is not None
-                    else wm.friction or 0.0) > 0
-                   for own in (getattr(wm.per_wall, lb) for lb in self.wall_labels))
+        return self.contact.friction > 0 or any(
+            (wall_properties(self, lb)["friction"] or 0.0) > 0 for lb in self.wall_labels)
 
     @property
     def n_particles(self) -> int:
