@@ -19,6 +19,14 @@ STARTUP_S = 120.0          # interpreter start, imports, numba compilation on a 
 RUNTIME_FLOOR_MIN = 10     # no job asks for less (queues start short jobs as soon)
 ANALYSIS_S_PER_PARTICLE = 2.0e-3  # spheres, field, figures (s a particle), with a margin
 SIMULATED_STAGES = ("generate", "settle", "compact")
+PARTICLES_PER_THREAD = 4000
+"""A long simulating job asks for one thread per this many particles: from about 8 000
+particles on, two threads run a step 1.7x faster than one (benchmarks/README.md, scaling);
+below that a thread has too few rows to pay for the blocks' reactions."""
+MAX_JOB_THREADS = 8        # the row blocks stop gaining much beyond this (memory-bound)
+PARALLEL_MIN_SECONDS = 60.0
+"""A job whose kernels take less than this on one core (steps x particles / throughput,
+without the safety factor) stays serial, bit for bit a local serial run."""
 
 
 def _representative_particles(scene):
@@ -64,13 +72,26 @@ def simulated_time(scene, stage):
             "compact": scene.compact.duration}.get(stage, 0.0)
 
 
+def job_threads(n_particles, core_seconds):
+    """Threads a simulating job asks for: 1 when its kernels take less than
+    :data:`PARALLEL_MIN_SECONDS` on one core (``core_seconds``), else one per
+    :data:`PARTICLES_PER_THREAD` particles, between 1 and :data:`MAX_JOB_THREADS`."""
+    if core_seconds < PARALLEL_MIN_SECONDS:
+        return 1
+    return max(1, min(MAX_JOB_THREADS, n_particles // PARTICLES_PER_THREAD))
+
+
 def job_resources(scene, stage, attempt=1):
     """What a workflow job of ``stage`` on ``scene`` asks a cluster for:
     ``{"threads", "mem_mb", "runtime"}`` (threads, MB, minutes).
 
-    - threads: 1, the serial kernels (whose runs are bit for bit a local run's, on CPUs with
-      FMA: :data:`granular.engine.contact.FMA`). A job given more (``--set-threads settle=8``)
-      keeps the one-core runtime: an over-estimate.
+    - threads: :func:`job_threads` of the scene's particles and its one-core kernel time: 1,
+      the serial kernels (bit for bit a local serial run's, on CPUs with FMA:
+      :data:`granular.engine.contact.FMA`), for all but long runs of large scenes, which get
+      the parallel kernels (the same result up to the order of summation; the datasets
+      record ``kernel_threads``). Snakemake gives a job at most ``--cores``, and
+      ``--set-threads settle=8`` overrides. The runtime stays the one-core estimate: an
+      over-estimate on more threads.
     - mem_mb: :func:`memory_estimate` of the scene plus :data:`BASELINE_MB`, twice the
       estimate for the analysis and figure stages (they hold the state and its contacts
       as datasets), rounded up to 100 MB; 1.5 times more for each retry (a job killed for
@@ -84,14 +105,17 @@ def job_resources(scene, stage, attempt=1):
     n = scene.n_particles
     frictional = bool(scene.frictional)
     need = memory_estimate(n, frictional, len(scene.box.walls) + 1)
+    threads = 1
     if stage in SIMULATED_STAGES:
         steps = simulated_time(scene, stage) / time_step_estimate(scene)
-        seconds = STARTUP_S + RUNTIME_SAFETY * steps * n / THROUGHPUT[frictional]
+        core_seconds = steps * n / THROUGHPUT[frictional]
+        threads = job_threads(n, core_seconds)
+        seconds = STARTUP_S + RUNTIME_SAFETY * core_seconds
     else:
         need *= 2
         seconds = STARTUP_S + ANALYSIS_S_PER_PARTICLE * n
     attempt = max(int(attempt), 1)
     mem_mb = (BASELINE_MB + need / 2 ** 20) * 1.5 ** (attempt - 1)
     runtime = max(RUNTIME_FLOOR_MIN, ceil(seconds / 60.0))
-    return {"threads": 1, "mem_mb": ceil(mem_mb / 100.0) * 100,
+    return {"threads": threads, "mem_mb": ceil(mem_mb / 100.0) * 100,
             "runtime": runtime * attempt}

@@ -67,7 +67,31 @@ def test_bigger_scene_asks_for_more_time_and_memory():
     assert b["runtime"] == max(resources.RUNTIME_FLOOR_MIN, math.ceil(seconds / 60))
     mem = resources.BASELINE_MB + memory_estimate(200_000, False, 6) / 2 ** 20
     assert mem <= b["mem_mb"] < mem + 100
-    assert {r["threads"] for r in (a, b, fric)} == {1}          # the kernels are serial
+
+
+def test_long_runs_of_large_scenes_ask_for_threads():
+    """One thread per PARTICLES_PER_THREAD particles for a job whose one-core kernel time
+    passes PARALLEL_MIN_SECONDS, capped at MAX_JOB_THREADS; short or small jobs stay serial
+    (bit for bit a serial local run), and so does every stage that does not simulate."""
+    per = resources.PARTICLES_PER_THREAD
+    long_settle = {"max_time": 60.0}
+    two = _scene(particles={"count": 2 * per}, contact={"friction": 0.3}, settle=long_settle)
+    assert resources.job_resources(two, "settle")["threads"] == 2
+    assert resources.job_resources(two, "generate")["threads"] == 1      # nothing to simulate
+    assert resources.job_resources(two, "figures")["threads"] == 1
+    huge = _scene(particles={"count": 200_000}, settle=long_settle)
+    assert resources.job_resources(huge, "settle")["threads"] == resources.MAX_JOB_THREADS
+    small = _scene(particles={"count": per - 1}, contact={"friction": 0.3}, settle=long_settle)
+    assert resources.job_resources(small, "settle")["threads"] == 1
+    # the same large scene with a settling short enough to stay under the threshold
+    dt = resources.time_step_estimate(two)
+    short = (0.5 * resources.PARALLEL_MIN_SECONDS * resources.THROUGHPUT[True] * dt
+             / two.n_particles)
+    brief = _scene(particles={"count": 2 * per}, contact={"friction": 0.3},
+                   settle={"max_time": short})
+    assert resources.job_resources(brief, "settle")["threads"] == 1
+    assert resources.job_threads(2 * per, resources.PARALLEL_MIN_SECONDS) == 2
+    assert resources.job_threads(2 * per, resources.PARALLEL_MIN_SECONDS * 0.999) == 1
 
 
 def test_tiny_scene_gets_the_floor():
