@@ -2,7 +2,7 @@
 
     python benchmarks/scaling.py [--counts 2000 8000 32000 128000 512000] [--threads 1 2]
                                  [--friction 0 0.3] [--particle-steps 2e7] [--steps S]
-                                 [--repeats 3]
+                                 [--repeats 5]
 
 For every friction, particle count and thread count, runs Gear-5 at dt = 1e-4 s from a
 settled state and prints one JSON line per case (the thread counts of a friction and
@@ -34,7 +34,7 @@ not one. The copies are ``nx = ny`` = 1, 2, 4, 8, 16 for the counts 2 000 ... 51
 
 Timing. Each friction and particle count runs in a fresh process: the kernels come from
 numba's cache (warmed on a tiny scene first), the engine is built on the tiled state, runs
-20 warm-up steps, then ``--repeats`` (3) rounds, each timing one segment of ``steps`` steps
+20 warm-up steps, then ``--repeats`` (5) rounds, each timing one segment of ``steps`` steps
 per thread count, the thread counts in turn (in reverse order every other round), by the
 wall clock (by default ``--particle-steps / N`` steps, at least 40; ``--steps`` fixes the
 count for every case), list rebuilds included. ``seconds`` and ``particle_steps_per_s`` are
@@ -268,7 +268,7 @@ def run_case(mu, copies, thread_counts, steps, source_file):
 
 
 args_particle_steps = 2e7
-args_repeats = 3
+args_repeats = 5
 
 
 def main():
@@ -281,7 +281,7 @@ def main():
     ap.add_argument("--particle-steps", type=float, default=2e7,
                     help="timed steps per case are this over N (at least 40)")
     ap.add_argument("--steps", type=int, default=None, help="timed steps of every case")
-    ap.add_argument("--repeats", type=int, default=3,
+    ap.add_argument("--repeats", type=int, default=5,
                     help="timed segments of --steps steps each; the fastest is reported")
     ap.add_argument("--settled-dir", default=os.path.join(ROOT, "results"))
     ap.add_argument("--case", nargs=4, metavar=("MU", "COPIES", "THREADS", "SOURCE"),
