@@ -20,10 +20,10 @@ RUNTIME_FLOOR_MIN = 10     # no job asks for less (queues start short jobs as so
 ANALYSIS_S_PER_PARTICLE = 2.0e-3  # spheres, field, figures (s a particle), with a margin
 SIMULATED_STAGES = ("generate", "settle", "compact")
 PARTICLES_PER_THREAD = 4000
-"""A long simulating job asks for one thread per this many particles: from about 8 000
-particles on, two threads run a step 1.7x faster than one (benchmarks/README.md, scaling);
-below that a thread has too few rows to pay for the blocks' reactions."""
-MAX_JOB_THREADS = 8        # the row blocks stop gaining much beyond this (memory-bound)
+"""A long simulating job asks for one thread per this many particles: two threads run a
+step 1.6-1.8x faster than one from about 8 000 particles on, and less below
+(benchmarks/README.md, scaling)."""
+MAX_JOB_THREADS = 8        # a cap: more than two threads is not measured here
 PARALLEL_MIN_SECONDS = 60.0
 """A job whose kernels take less than this on one core (steps x particles / throughput,
 without the safety factor) stays serial, bit for bit a local serial run."""
