@@ -5,7 +5,8 @@ data and git rather than in prose.
     with Record("throughput") as rec:
         rec.line({"case": ..., "particle_steps_per_s": ...})
 
-The file is ``benchmarks/results/<date>_<commit>_<cpu>_<benchmark>.jsonl``: its first line
+The file is ``benchmarks/results/<date>_<commit>_<cpu>_<benchmark>.jsonl`` (``_2``, ``_3``, ...
+before ``.jsonl`` for further runs of the same day, commit and benchmark): its first line
 describes the run (benchmark, date, commit with ``+dirty`` when the tree had changes, CPU,
 cores, command line), then one line per result as printed. It is written when the run ends
 (atomically: a temporary file renamed), so an interrupted run leaves no partial record.
@@ -85,6 +86,10 @@ class Record:
         with os.fdopen(fd, "w") as fh:
             for item in [header] + self.lines:
                 fh.write(json.dumps(item) + "\n")
+        stem, k = self.path[:-len(".jsonl")], 2
+        while os.path.exists(self.path):      # a run of the same day and commit is kept
+            self.path = f"{stem}_{k}.jsonl"
+            k += 1
         os.replace(tmp, self.path)
         print(f"saved {os.path.relpath(self.path)}", file=sys.stderr)
         return False
