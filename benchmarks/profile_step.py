@@ -98,7 +98,7 @@ def profile(mu, steps, rounds, settled_dir):
             t0 = time.perf_counter()
             run(steps)
             times[k].append((time.perf_counter() - t0) / steps * 1e6)
-    n_contacts = sum(1 for _ in eng.contacts()["contact_first"])
+    n_contacts = len(eng.contacts()["contact_first"])
     for k, us in times.items():
         yield {"case": f"gear5-mu{mu:g}", "part": k, "N": eng.n,
                "list_pairs": int(eng.neighbours.j.shape[0]), "contacts": n_contacts,

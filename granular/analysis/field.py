@@ -168,7 +168,6 @@ def grid_for_box(lower, upper, spacing):
                  for a, b, d in zip(lo, hi, h))
 
 
-
 def field_quantities(field):
     """The :data:`granular.analysis.quantities.FIELD_QUANTITIES` of a field (a dict of :func:`stress_field`, or
     ``field.nc``): on the mid-section, the mean of σ_33 (Pa), the slope of its row means

@@ -10,6 +10,7 @@ Units: errors relative (1), fractions of the contact period (1), run times s.
 import numpy as np
 import xarray as xr
 
+from ...analysis.tables import summary as ensemble_summary
 from ...io.variables import ANALYTIC_FITS, ANALYTIC_ROWS, variable
 from ...model.timestep import DEFAULT_DT_FRACTION
 from .cases import LIMIT_FRACTION, QUANTITIES, SCHEMES
@@ -167,14 +168,13 @@ def with_spread(summary, ensemble, cases):
     scene's seeds, std with ddof 1), ``spread_members`` and ``spread_relative`` = std/|mean|
     (1), over the dimension ``spread_case``."""
     names = [c for c in cases if cases[c] in ensemble["scene"].values.astype(str)]
-    values = [ensemble["eq1_zz"].sel(scene=cases[c]).values for c in names]
-    values = [v[np.isfinite(v)] for v in values]
-    mean = np.array([v.mean() for v in values])
-    std = np.array([v.std(ddof=1) if len(v) > 1 else np.nan for v in values])
+    stats = [ensemble_summary(ensemble["eq1_zz"].sel(scene=cases[c]).values) for c in names]
+    mean = np.array([s["mean"] for s in stats])
+    std = np.array([s["std"] for s in stats])
     out = summary.assign_coords(spread_case=np.array(names, dtype=object))
     out["spread_scene"] = variable("spread_scene", np.array([cases[c] for c in names],
                                                             dtype=object))
-    out["spread_members"] = variable("spread_members", np.array([len(v) for v in values]))
+    out["spread_members"] = variable("spread_members", np.array([s["n"] for s in stats]))
     out["spread_sigma33_mean"] = variable("spread_sigma33_mean", mean)
     out["spread_sigma33_std"] = variable("spread_sigma33_std", std)
     out["spread_relative"] = variable("spread_relative", std / np.abs(mean))
