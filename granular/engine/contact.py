@@ -58,6 +58,12 @@ lock_numba_cache()   # saves to numba's cache one process at a time (granular.en
 # on a machine and differ across machines by rounding (benchmarks/README.md, "FMA").
 FMA = {"contract"}
 
+SERIES_MAX = 1e-6
+"""Below this ``t = (xi.n)^2/|xi|^2`` the tangential history's rescale after its projection
+on the tangent plane, ``(1 - t)^(-1/2)``, is taken by its series ``1 + t/2 + 3t^2/8``: the
+first term left out, ``5t^3/16 < 3e-19``, is far below rounding (1.1e-16). The normal of a
+lasting contact turns much less than that in a step; a faster one takes the square root."""
+
 
 @njit(cache=True, fastmath=FMA, inline="always")
 def normal_elastic(kn, hertz, r_ij, h):
@@ -77,18 +83,28 @@ def _tangential(kt0, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz, vtx, vty, vtz, 
     velocity; ``x0..x2`` the stored tangential displacement xi (m). Returns
     ``(ftx, fty, ftz, xi0, xi1, xi2)``.
     """
-    # turn the stored displacement into the current tangent plane, keeping its length
+    # turn the stored displacement into the current tangent plane, keeping its length: the
+    # projection p = xi - (xi.n) n shrinks it by the factor sqrt(1 - t), t = (xi.n)^2/|xi|^2
     xn = x0 * nx + x1 * ny + x2 * nz
     p0 = x0 - xn * nx
     p1 = x1 - xn * ny
     p2 = x2 - xn * nz
     old2 = x0 * x0 + x1 * x1 + x2 * x2
-    new2 = p0 * p0 + p1 * p1 + p2 * p2
-    if new2 > 0.0 and new2 != old2:
-        s = np.sqrt(old2 / new2)
+    t = xn * xn * (1.0 / old2)      # (NaN for xi = 0: the exact branch, which keeps p)
+    if t < SERIES_MAX:
+        # (1 - t)^(-1/2) by its series: the first term left out, 5t^3/16, is below rounding,
+        # and no square root or division waits on the normal
+        s = 1.0 + t * (0.5 + 0.375 * t)
         p0 *= s
         p1 *= s
         p2 *= s
+    else:
+        new2 = p0 * p0 + p1 * p1 + p2 * p2
+        if new2 > 0.0 and new2 != old2:
+            s = np.sqrt(old2 / new2)
+            p0 *= s
+            p1 *= s
+            p2 *= s
     p0 += vtx * hist_dt
     p1 += vty * hist_dt
     p2 += vtz * hist_dt
@@ -283,8 +299,14 @@ def frictional_rows(i0, i1, p, nl, w, law, hist_dt, update_history, wall_force, 
     (:func:`granular.engine.neighbours.wall_mask`). Returns ``(n_recorded,
     max_overlap_ratio, particle_of_max, n_far)``, the ratio being h over the smaller radius.
 
-    Written for the cost per pair, with every floating-point operation as the law states it
-    (the results are those of the plain loop bit for bit): particle i's state is read once
+    Written for the cost per pair. Two steps are the law rewritten, equal to it to rounding
+    (tests/engine/test_contact.py checks the pass against the law written plainly): the
+    normal relative velocity is the centres' alone, as the spin's part is tangent; and the
+    history's rescale after its projection is a series where that is exact to rounding
+    (:data:`SERIES_MAX`). The pass is bound by the latency of its square roots and
+    divisions, and the rescale's root and division had waited on the normal's
+    (benchmarks/README.md, "Where the frictional step goes"). The rest is the law's own
+    operations, in the plain loop's order, bit for bit: particle i's state is read once
     per row and its force and torque summed in registers, in the same order as into the
     arrays (no partner of the row is i itself); the partner and list indices are unsigned
     and the rows start at 0 or later, so no index needs a negative-index correction; the
@@ -336,21 +358,21 @@ def frictional_rows(i0, i1, p, nl, w, law, hist_dt, update_history, wall_force, 
             r_ij, m_ij = _reduced(ri, rj, rsum, mi, mass[j])
             li = -(ri - 0.5 * h)       # lever of i along n
             lj = rj - 0.5 * h          # lever of j along n
-            # contact velocities v + w x d_c, with d_c = l n
-            vix = uix + li * (oiy * nz - oiz * ny)
-            viy = uiy + li * (oiz * nx - oix * nz)
-            viz = uiz + li * (oix * ny - oiy * nx)
-            vjx = vel[j, 0] + lj * (omega[j, 1] * nz - omega[j, 2] * ny)
-            vjy = vel[j, 1] + lj * (omega[j, 2] * nx - omega[j, 0] * nz)
-            vjz = vel[j, 2] + lj * (omega[j, 0] * ny - omega[j, 1] * nx)
-            vx = vix - vjx
-            vy = viy - vjy
-            vz = viz - vjz
-            vn = vx * nx + vy * ny + vz * nz
+            # relative contact velocity v = u_i - u_j + (l_i w_i - l_j w_j) x n (d_c = l n):
+            # the spin part is tangent, so v_n is the centres' alone (as frictionless_rows)
+            ux = uix - vel[j, 0]
+            uy = uiy - vel[j, 1]
+            uz = uiz - vel[j, 2]
+            vn = ux * nx + uy * ny + uz * nz
+            wx = li * oix - lj * omega[j, 0]
+            wy = li * oiy - lj * omega[j, 1]
+            wz = li * oiz - lj * omega[j, 2]
             fn = normal_elastic(kn, hertz, r_ij, h) - gamma_n * m_ij * vn
             ftx, fty, ftz, x0, x1, x2 = _tangential(
-                kt, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz, vx - vn * nx, vy - vn * ny,
-                vz - vn * nz, xi_pair[k, 0], xi_pair[k, 1], xi_pair[k, 2], hist_dt)
+                kt, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz,
+                ux - vn * nx + (wy * nz - wz * ny), uy - vn * ny + (wz * nx - wx * nz),
+                uz - vn * nz + (wx * ny - wy * nx), xi_pair[k, 0], xi_pair[k, 1],
+                xi_pair[k, 2], hist_dt)
             if update_history:
                 xi_pair[k, 0] = x0
                 xi_pair[k, 1] = x1
@@ -388,15 +410,17 @@ def frictional_rows(i0, i1, p, nl, w, law, hist_dt, update_history, wall_force, 
                     xi_wall[i, kw, 2] = 0.0
                 continue
             li = -dist                 # lever to the wall plane along n
-            vx = uix + li * (oiy * nz - oiz * ny) - w_vel[kw, 0]
-            vy = uiy + li * (oiz * nx - oix * nz) - w_vel[kw, 1]
-            vz = uiz + li * (oix * ny - oiy * nx) - w_vel[kw, 2]
-            vn = vx * nx + vy * ny + vz * nz
+            ux = uix - w_vel[kw, 0]    # (the spin part is tangent, as for a pair)
+            uy = uiy - w_vel[kw, 1]
+            uz = uiz - w_vel[kw, 2]
+            vn = ux * nx + uy * ny + uz * nz
             fn = (normal_elastic(w_law[kw, WALL_KN], hertz, ri, h)
                   - w_law[kw, WALL_GAMMA_N] * mi * vn)
             ftx, fty, ftz, x0, x1, x2 = _tangential(
                 w_law[kw, WALL_KT], w_law[kw, WALL_GAMMA_T], w_law[kw, WALL_MU], ri, mi, h, fn,
-                nx, ny, nz, vx - vn * nx, vy - vn * ny, vz - vn * nz, xi_wall[i, kw, 0],
+                nx, ny, nz, ux - vn * nx + li * (oiy * nz - oiz * ny),
+                uy - vn * ny + li * (oiz * nx - oix * nz),
+                uz - vn * nz + li * (oix * ny - oiy * nx), xi_wall[i, kw, 0],
                 xi_wall[i, kw, 1], xi_wall[i, kw, 2], hist_dt)
             if update_history:
                 xi_wall[i, kw, 0] = x0

@@ -106,3 +106,128 @@ def test_prefetching_changes_no_result():
             for x, y in zip(a, b) if isinstance(a, tuple) else ((a, b),):
                 np.testing.assert_array_equal(y, x)
     assert padded[1].any()
+
+
+# ------------------------------------------------- the general law against its definition
+
+def _tangent_law(kt0, gamma_t, mu, r_ij, m_ij, h, fn, n, vt, xi, dt):
+    """docs/physics.md's tangential law, plainly: xi turned into the tangent plane with its
+    length kept (square root and all), advanced by ``vt dt``, the spring-dashpot capped at
+    ``mu |fn|`` and the spring held at the cap while sliding. Returns ``(F_t, xi)``."""
+    p = xi - (xi @ n) * n
+    if np.linalg.norm(p) > 0.0:
+        p = p * (np.linalg.norm(xi) / np.linalg.norm(p))
+    p = p + vt * dt
+    kt = kt0 * np.sqrt(r_ij * h)
+    ft = -kt * p - gamma_t * m_ij * vt
+    cap = mu * abs(fn)
+    if np.linalg.norm(ft) > cap:
+        ft = ft * (cap / np.linalg.norm(ft))
+        if kt * np.linalg.norm(p) > cap:
+            p = p * (cap / (kt * np.linalg.norm(p)))
+    return ft, p
+
+
+def _reference_pass(p, nl, w, law, dt):
+    """Forces, torques, wall forces and new histories of every pair of the list and every
+    wall, from the definitions (docs/physics.md, "Contact law"; Hooke): the relative
+    velocity of the contact points ``(v_i + w_i x d_ci) - (v_j + w_j x d_cj)``, torques
+    ``d_c x F``, walls as bodies of radius and mass infinite at their plane."""
+    n = len(p.pos)
+    force, torque = np.zeros((n, 3)), np.zeros((n, 3))
+    wall_force, xi, xw = np.zeros_like(w.offset[:, None] * [0, 0, 0]), nl.xi.copy(), w.xi.copy()
+    for i in range(n):
+        for k in range(nl.start[i], nl.start[i + 1]):
+            j = nl.j[k]
+            d = p.pos[i] - p.pos[j]
+            h = p.radius[i] + p.radius[j] - np.linalg.norm(d)
+            if h <= 0.0:
+                xi[k] = 0.0
+                continue
+            nv = d / np.linalg.norm(d)
+            r_ij = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j])
+            m_ij = p.mass[i] * p.mass[j] / (p.mass[i] + p.mass[j])
+            dci, dcj = -(p.radius[i] - h / 2) * nv, (p.radius[j] - h / 2) * nv
+            v = (p.vel[i] + np.cross(p.omega[i], dci)) - (p.vel[j] + np.cross(p.omega[j], dcj))
+            fn = law.kn * r_ij * h - law.gamma_n * m_ij * (v @ nv)
+            ft, xi[k] = _tangent_law(law.kt, law.gamma_t, law.mu, r_ij, m_ij, h, fn, nv,
+                                     v - (v @ nv) * nv, nl.xi[k], dt)
+            f = fn * nv + ft
+            force[i] += f
+            force[j] -= f
+            torque[i] += np.cross(dci, f)
+            torque[j] -= np.cross(dcj, f)
+        for k in range(len(w.offset)):
+            dist = w.normal[k] @ p.pos[i] - w.offset[k]
+            h = p.radius[i] - dist
+            if h <= 0.0:
+                xw[i, k] = 0.0
+                continue
+            nv, dc = w.normal[k], -dist * w.normal[k]
+            kn, kt, gn, gt, mu = w.law[k, [state.WALL_KN, state.WALL_KT, state.WALL_GAMMA_N,
+                                           state.WALL_GAMMA_T, state.WALL_MU]]
+            v = p.vel[i] + np.cross(p.omega[i], dc) - w.vel[k]
+            r, m = p.radius[i], p.mass[i]
+            fn = kn * r * h - gn * m * (v @ nv)
+            ft, xw[i, k] = _tangent_law(kt, gt, mu, r, m, h, fn, nv, v - (v @ nv) * nv,
+                                        w.xi[i, k], dt)
+            f = fn * nv + ft
+            force[i] += f
+            wall_force[k] -= f
+            torque[i] += np.cross(dc, f)
+    return force, torque, wall_force, xi, xw
+
+
+def test_frictional_kernel_is_the_law_as_defined():
+    """The packing of 216 spheres with random velocities and spins, and histories half nearly
+    in their pair's tangent plane (the series branch of the rotation) and half anywhere (the
+    square root's): the general kernel's forces, torques, wall forces and new histories are
+    those of the law written plainly from its definition, to rounding. A sign or lever
+    wrong in the contact velocities or torques, or a rotation that changes the history's
+    length, is far outside that."""
+    scene, p0 = packing(friction=0.3)
+    eng = Engine(scene, p0)
+    p, nl, w, law = _fresh(eng.particles), eng.neighbours, eng.walls, eng.law
+    rng = np.random.default_rng(11)
+    xi = rng.normal(0.0, 1e-5, (len(nl.j), 3))
+    rows = np.repeat(np.arange(eng.n), np.diff(nl.start))
+    sep = p.pos[rows] - p.pos[nl.j]
+    nv = sep / np.linalg.norm(sep, axis=1)[:, None]
+    tangent = xi - np.sum(xi * nv, axis=1)[:, None] * nv
+    near = rng.random(len(xi)) < 0.5
+    xi[near] = tangent[near] + 1e-11 * nv[near]          # t = (xi.n)^2/|xi|^2 about 1e-12
+    nl = nl._replace(xi=xi)
+    near_wall = (w.mask[:, None] >> np.arange(len(w.offset))) & 1    # (far ones hold zeros)
+    w = w._replace(xi=rng.normal(0.0, 1e-5, w.xi.shape) * near_wall[:, :, None])
+    want = _reference_pass(p, nl, w, law, eng.dt)
+    m = contact.count_contacts(p, nl, w)
+    assert m > eng.n and law.mu > 0 and law.gamma_t > 0
+    wall_force = np.zeros((len(w.offset), 3))
+    _rows(True, p, nl, w, law, eng.dt, wall_force, state.records(0))
+    for got, ref in zip((p.force, p.torque, wall_force, nl.xi, w.xi), want):
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-11 * np.abs(ref).max())
+    assert np.abs(p.torque).max() > 1e-3 * p.radius.max() * np.abs(p.force).max()  # friction
+
+
+def test_history_turned_into_the_tangent_plane_keeps_its_length_to_rounding():
+    """The rotation of the tangential history (no slip, no motion, no dashpot): for normals
+    turned from nearly nothing (the series branch, up to ``SERIES_MAX``) to far (the square
+    root's), the result is in the tangent plane and as long as before, to a few units in the
+    last place (lengths taken in extended precision). A series coefficient off by a few per
+    cent, or the series used where it is not below rounding, shows there."""
+    rng = np.random.default_rng(5)
+    worst_len = worst_perp = 0.0
+    for t in np.geomspace(1e-16, 1e-1, 400):
+        nv = rng.normal(size=3)
+        nv /= np.linalg.norm(nv)
+        tang = np.cross(nv, rng.normal(size=3))
+        tang *= 1e-5 / np.linalg.norm(tang)
+        xi = tang + np.sqrt(t / (1.0 - t)) * 1e-5 * nv      # (xi.n)^2/|xi|^2 = t
+        out = contact._tangential(1e9, 0.0, 1e6, 0.01, 1.0, 1e-4, 1.0, nv[0], nv[1], nv[2],
+                                  0.0, 0.0, 0.0, xi[0], xi[1], xi[2], 0.0)
+        got = np.array(out[3:], dtype=np.longdouble)
+        length = np.sqrt(np.sum(xi.astype(np.longdouble) ** 2))
+        worst_len = max(worst_len, float(abs(np.sqrt(np.sum(got ** 2)) / length - 1)))
+        worst_perp = max(worst_perp, float(abs(got @ nv.astype(np.longdouble)) / length))
+    eps = np.finfo(float).eps
+    assert worst_len < 4 * eps and worst_perp < 4 * eps
