@@ -61,7 +61,7 @@ FMA = {"contract"}
 SERIES_MAX = 1e-6
 """Below this ``t = (xi.n)^2/|xi|^2`` the tangential history's rescale after its projection
 on the tangent plane, ``(1 - t)^(-1/2)``, is taken by its series ``1 + t/2 + 3t^2/8``: the
-first term left out, ``5t^3/16 < 3e-19``, is far below rounding (1.1e-16). The normal of a
+first term left out, ``5t^3/16 < 3.2e-19``, is far below rounding (1.1e-16). The normal of a
 lasting contact turns much less than that in a step; a faster one takes the square root."""
 
 
