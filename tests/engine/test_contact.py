@@ -135,7 +135,7 @@ def _reference_pass(p, nl, w, law, dt):
     ``d_c x F``, walls as bodies of radius and mass infinite at their plane."""
     n = len(p.pos)
     force, torque = np.zeros((n, 3)), np.zeros((n, 3))
-    wall_force, xi, xw = np.zeros_like(w.offset[:, None] * [0, 0, 0]), nl.xi.copy(), w.xi.copy()
+    wall_force, xi, xw = np.zeros((len(w.offset), 3)), nl.xi.copy(), w.xi.copy()
     for i in range(n):
         for k in range(nl.start[i], nl.start[i + 1]):
             j = nl.j[k]
@@ -195,13 +195,13 @@ def test_frictional_kernel_is_the_law_as_defined():
     nv = sep / np.linalg.norm(sep, axis=1)[:, None]
     tangent = xi - np.sum(xi * nv, axis=1)[:, None] * nv
     near = rng.random(len(xi)) < 0.5
-    xi[near] = tangent[near] + 1e-11 * nv[near]          # t = (xi.n)^2/|xi|^2 about 1e-12
+    xi[near] = tangent[near] + 1e-11 * nv[near]          # t = (xi.n)^2/|xi|^2 near 1e-13
     nl = nl._replace(xi=xi)
     near_wall = (w.mask[:, None] >> np.arange(len(w.offset))) & 1    # (far ones hold zeros)
     w = w._replace(xi=rng.normal(0.0, 1e-5, w.xi.shape) * near_wall[:, :, None])
     want = _reference_pass(p, nl, w, law, eng.dt)
     m = contact.count_contacts(p, nl, w)
-    assert m > eng.n and law.mu > 0 and law.gamma_t > 0
+    assert m > eng.n and law.mu > 0 and law.gamma_t > 0 and not law.hertz   # (Hooke above)
     wall_force = np.zeros((len(w.offset), 3))
     _rows(True, p, nl, w, law, eng.dt, wall_force, state.records(0))
     for got, ref in zip((p.force, p.torque, wall_force, nl.xi, w.xi), want):
