@@ -278,10 +278,10 @@ def main():
                     help=f"target particle counts, of {sorted(COPIES)}")
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--friction", type=float, nargs="+", default=[0.0, 0.3])
-    ap.add_argument("--particle-steps", type=float, default=2e7,
+    ap.add_argument("--particle-steps", type=float, default=args_particle_steps,
                     help="timed steps per case are this over N (at least 40)")
     ap.add_argument("--steps", type=int, default=None, help="timed steps of every case")
-    ap.add_argument("--repeats", type=int, default=5,
+    ap.add_argument("--repeats", type=int, default=args_repeats,
                     help="timed segments of --steps steps each; the fastest is reported")
     ap.add_argument("--settled-dir", default=os.path.join(ROOT, "results"))
     ap.add_argument("--case", nargs=4, metavar=("MU", "COPIES", "THREADS", "SOURCE"),

@@ -92,8 +92,7 @@ def _tangential(kt0, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz, vtx, vty, vtz, 
     old2 = x0 * x0 + x1 * x1 + x2 * x2
     t = xn * xn * (1.0 / old2)      # (NaN for xi = 0: the exact branch, which keeps p)
     if t < SERIES_MAX:
-        # (1 - t)^(-1/2) by its series: the first term left out, 5t^3/16, is below rounding,
-        # and no square root or division waits on the normal
+        # the rescale (1 - t)^(-1/2) by its series (SERIES_MAX): no root waits on the normal
         s = 1.0 + t * (0.5 + 0.375 * t)
         p0 *= s
         p1 *= s
