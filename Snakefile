@@ -30,4 +30,4 @@ localrules:
 
 rule all:
     input:
-        all_targets(),
+        PLAN.targets(),

@@ -23,8 +23,9 @@ ALLOWED = {
 }
 """Layer -> the layers it may import (its own always, and the top package for its version)."""
 
-NUMBA_FREE = ("analysis", "io", "plots", "model", "pipeline.analysis", "pipeline.figures",
-              "pipeline.params", "pipeline.plan", "pipeline.resources", "pipeline.logs")
+NUMBA_FREE = ("analysis", "io", "plots", "model", "pipeline.postprocess", "pipeline.figures",
+              "pipeline.params", "pipeline.plan", "pipeline.registry", "pipeline.resources",
+              "pipeline.logs")
 """Modules (or whole layers) that must not reach the engine or numba, however indirectly."""
 
 
@@ -147,7 +148,7 @@ def test_an_analysis_or_figure_job_loads_no_numba():
     """What a rule script of the analysis and figure stages imports, in a fresh interpreter:
     numba and the engine stay out of the process."""
     code = ("import sys\n"
-            "import granular.pipeline.analysis, granular.pipeline.figures, granular.pipeline.logs\n"
+            "import granular.pipeline.postprocess, granular.pipeline.figures, granular.pipeline.logs\n"
             "import granular.io.paraview, granular.io.catalog\n"
             "bad = sorted(m for m in sys.modules if m.split('.')[0] == 'numba'\n"
             "             or m.startswith('granular.engine'))\n"

@@ -256,6 +256,14 @@ def open_dataset(path, stage=None):
     return ds
 
 
+def open_state(path, stage):
+    """``(state, dataset_id)`` of the state file ``path`` of ``stage`` (a name or several, as
+    :func:`open_dataset`): the state dict of :func:`state_from_dataset` and the file's id, the
+    parent id of what is made from it."""
+    ds = open_dataset(path, stage)
+    return state_from_dataset(ds), ds.attrs["dataset_id"]
+
+
 def spheres_dataset(axes, index, centres, radius, measured, lower, upper):
     """``spheres.nc``: the representative spheres of :func:`granular.analysis.spheres.lattice`
     (``axes`` the lattice's x, y, z coordinates, ``index`` each sphere's lattice index,

@@ -1,5 +1,5 @@
 """The figure stages, as file-to-file steps: a paper figure of a scene and the sweep figures.
-Numba-free, like :mod:`granular.pipeline.analysis`."""
+Numba-free, like :mod:`granular.pipeline.postprocess`."""
 
 import os
 

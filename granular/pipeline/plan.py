@@ -27,14 +27,15 @@ one that runs. A job checks its own scene against its own memory when it starts
 import json
 import math
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 
 from ..model.scene import Scene, SceneError
 from ..model.sweep import case_scene, cases
-from .params import parameters
+from .params import figure_code, parameters, stage_code
+from .registry import SCENE_FILES, STAGES
 
 CHAIN = ("initial", "settled", "compaction")
 """The files of the simulation stages, each from the one before: generate, settle, compact."""
-_STAGE = {"initial": "generate", "settled": "settle", "compaction": "compact"}
 
 
 class ConfigError(SceneError):
@@ -47,28 +48,167 @@ class Plan:
     Scene, ``outputs`` a named scene to what it wants, ``members`` a named scene to its
     ensemble ``{seed: key}`` (its own seed first, its key the scene's own), ``sweep_cases`` a
     sweep to its cases ``(key, friction, count, seed)``, ``table`` the scenes of the run the
-    paper's table compares, ``sensitivity`` the sensitivity study's (:class:`Sensitivity`,
-    or None when it does not run)."""
+    paper's table compares, ``study_scenes`` the scenes the compaction study runs,
+    ``sensitivity`` the sensitivity study's (:class:`Sensitivity`, or None when it does not
+    run); ``config`` the validated config and ``figures`` the figure table
+    (``workflow/data/figures.yaml``: name -> input, function, caption).
+
+    The jobs of the run (:meth:`jobs`), their inputs (:meth:`inputs`) and ``params:``
+    (:meth:`params`) follow from these and the stages of :mod:`granular.pipeline.registry`."""
     base: Scene
+    config: dict = field(default_factory=dict)
+    figures: dict = field(default_factory=dict)
     scenes: dict = field(default_factory=dict)
     outputs: dict = field(default_factory=dict)
     members: dict = field(default_factory=dict)
     sweep_cases: dict = field(default_factory=dict)
     table: list = field(default_factory=list)
+    study_scenes: list = field(default_factory=list)
     sensitivity: object = None
     owners: dict = field(default_factory=dict)
+    _memo: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def results(self):
+        return self.config["results"]
 
     def owner(self, key, file):
         """The scene key whose folder makes ``file`` (``initial``, ``settled``,
-        ``compaction``, or a file made from one of them: ``spheres``, ``field`` from
-        ``source``) for scene ``key``: ``key`` itself unless an earlier scene has the same
-        parameters for every stage up to that file."""
+        ``compaction``, or a file made from one of them: ``spheres``, ``field`` from the
+        state ``analysis.spheres.state``) for scene ``key``: ``key`` itself unless an earlier
+        scene has the same parameters for every stage up to that file."""
+        if file in ("spheres", "field"):      # made from that state with the run's settings
+            file = self.config["analysis"]["spheres"]["state"]
         return self.owners[file][key]
 
     def shared(self):
         """``[(key, file, owner)]``: the files a scene takes from another's folder."""
         return [(key, file, own) for file in CHAIN for key, own in self.owners[file].items()
                 if own != key]
+
+    def path(self, stage, output=None, **wildcards):
+        """The path of output ``output`` (the first when None) of a job of ``stage``."""
+        outputs = STAGES[stage].outputs
+        template = outputs[output] if output is not None else next(iter(outputs.values()))
+        return f"{self.results}/{template.format(**wildcards)}"
+
+    def scene_file(self, key, file):
+        """The path of scene file ``file`` of scene ``key``, in the folder that makes it."""
+        return self.path(SCENE_FILES[file], scene=self.owner(key, file))
+
+    def setting(self, dotted):
+        """The config value at the dotted key ``dotted`` (``studies.analytic.repeat``)."""
+        node = self.config
+        for part in dotted.split("."):
+            node = node[part]
+        return node
+
+    def enabled(self, stage):
+        """Whether the config runs ``stage``'s jobs at all."""
+        studies = self.config["studies"]
+        on = {"study-compaction": bool(self.study_scenes),
+              "study-deep-column": studies["deep_column"]["enabled"],
+              "study-sensitivity": self.sensitivity is not None,
+              "study-janssen-columns": studies["janssen"]["enabled"],
+              "study-janssen": studies["janssen"]["enabled"],
+              "paper-reference": bool(self.table), "stress-table": bool(self.table)}
+        return (studies["enabled"] or not stage.startswith("study-")) and on.get(stage, True)
+
+    # -- the jobs, their inputs and params --------------------------------------------------
+
+    def jobs(self):
+        """Every job of the run, ``[(stage, wildcards)]`` in the order of the data flow,
+        each once: the scenes' requested outputs and what they are made from, the sweeps, the
+        table, the studies and the catalog."""
+        if "jobs" in self._memo:
+            return self._memo["jobs"]
+        makers = {self.scene_file(key, file): (stage, self.owner(key, file))
+                  for key in self.scenes for file, stage in SCENE_FILES.items()}
+        found = {}
+
+        def add(stage, **wildcards):
+            job = (stage, tuple(sorted(wildcards.items())))
+            if job not in found:
+                found[job] = None
+                for path in _flat(self.inputs(stage, **wildcards)):
+                    if path in makers:               # a scene file: the job that makes it
+                        add(makers[path][0], scene=makers[path][1])
+
+        for name in self.config["run"]:
+            for what in self.outputs[name]:
+                if what == "figures":
+                    for f, row in self.figures.items():
+                        add("figure", scene=self.owner(name, row["input"]), figure=f)
+                elif what == "vtp":
+                    add("vtp", scene=self.owner(name, "compaction"))
+                else:
+                    add(SCENE_FILES[what], scene=self.owner(name, what))
+        for stage in STAGES.values():
+            if stage.scope in ("scene", "figure", "cli") or not self.enabled(stage.key):
+                continue
+            if stage.scope == "sweep":
+                for sweep in self.sweep_cases:
+                    add(stage.key, sweep=sweep)
+            elif stage.scope == "column":
+                for mu in self.config["studies"]["janssen"]["wall_friction"]:
+                    add(stage.key, wall_friction=f"{mu:g}")
+            elif stage.key != "catalog":
+                add(stage.key)
+        found[("catalog", ())] = None          # its inputs are every dataset above
+        self._memo["jobs"] = [(stage, dict(wc)) for stage, wc in found]
+        return self._memo["jobs"]
+
+    def outputs_of(self, stage, **wildcards):
+        """The output paths of a job of ``stage``."""
+        return [self.path(stage, o, **wildcards) for o in STAGES[stage].outputs]
+
+    def targets(self):
+        """Every file of the run: the outputs of all its jobs (``rule all``)."""
+        return [p for stage, wc in self.jobs() for p in self.outputs_of(stage, **wc)]
+
+    def datasets(self):
+        """Every netCDF file of the run, sorted (the catalog's inputs)."""
+        return sorted({p for stage, wc in self.jobs() if stage != "catalog"
+                       for p in self.outputs_of(stage, **wc) if p.endswith(".nc")})
+
+    def inputs(self, stage, **wc):
+        """The named inputs of a job of ``stage`` (``input: unpack(...)``): a path or a list
+        of paths each."""
+        s = STAGES[stage]
+        if s.scope == "scene":
+            key = wc["scene"]
+            names = {"state": self.config["analysis"]["spheres"]["state"]}
+            reads = {"final" if r == "compaction" and stage == "vtp" else r: names.get(r, r)
+                     for r in s.reads}
+            return {n: self.scene_file(key, f) for n, f in reads.items()}
+        if stage == "figure":
+            return {"data": self.scene_file(wc["scene"], self.figures[wc["figure"]]["input"])}
+        return _INPUTS.get(stage, lambda plan, **_: {})(self, **wc)
+
+    def params(self, stage, **wc):
+        """The ``params:`` of a job of ``stage``: ``code`` (the fingerprint of its code, a
+        change of which reruns it), the scene sections it depends on with the scene's
+        ``name`` (stages that build a scene), its config ``settings`` and what the plan
+        derives for it."""
+        memo = (stage, tuple(sorted(wc.items())))
+        if memo not in self._memo:
+            s = STAGES[stage]
+            out = {"code": (figure_code(self.figures[wc["figure"]]["function"])
+                            if stage == "figure" else stage_code(stage)).fingerprint}
+            if s.sections:
+                scene = self.scenes[wc["scene"]]
+                out.update(scene=parameters(scene, stage), name=scene.name)
+            out.update({k: self.setting(v) for k, v in s.settings.items()})
+            if stage in _DERIVED:
+                out.update(_DERIVED[stage][1](self, **wc))
+            self._memo[memo] = out
+        return self._memo[memo]
+
+    def param_names(self, stage):
+        """The names of :meth:`params` of ``stage``: the same for every job of it."""
+        s = STAGES[stage]
+        names = ["code"] + (["scene", "name"] if s.sections else []) + list(s.settings)
+        return names + list(_DERIVED.get(stage, ((), None))[0])
 
 
 @dataclass
@@ -172,14 +312,16 @@ def _check_finite(node, path=()):
                           f"numbers must be finite")
 
 
-def plan(config):
-    """The :class:`Plan` of a config already validated (and defaulted) by its schema: every
-    scene built and validated, and the folder that makes each distinct dataset."""
+def plan(config, figures=None):
+    """The :class:`Plan` of a config already validated (and defaulted) by its schema
+    (``workflow/schemas/config.schema.yaml``), with the figure table ``figures`` (name ->
+    ``{input, function, caption}``; none when None): every scene built and validated, and the
+    folder that makes each distinct dataset."""
     _check_finite(config)
     base = _scene("base", config.get("base", {}))
     _check_names("run", config["run"], config["scenes"])
     _check_names("run_sweeps", config["run_sweeps"], config["sweeps"])
-    p = Plan(base)
+    p = Plan(base, config, dict(figures or {}))
     for name, entry in config["scenes"].items():
         p.scenes[name] = _scene(f"scenes.{name}.scene", {**entry["scene"], "name": name}, base)
         p.outputs[name] = entry["outputs"]
@@ -196,6 +338,9 @@ def plan(config):
             except SceneError as err:
                 raise ConfigError(f"config key 'sweeps.{sweep}' (case {case}): {err}") from None
             p.sweep_cases[sweep].append((key, mu, n, seed))
+    study = config["studies"]["compaction"]["scenes"]
+    p.study_scenes = list(study) if study is not None else list(p.table)
+    _check_names("studies.compaction.scenes", p.study_scenes, p.scenes)
     p.sensitivity = _sensitivity(p, config)
     _assign_owners(p, config)
     return p
@@ -211,6 +356,87 @@ def _assign_owners(p, config):
     for key in order:
         identity = ()
         for file in CHAIN:
-            identity += (json.dumps(parameters(p.scenes[key], _STAGE[file]), sort_keys=True,
+            identity += (json.dumps(parameters(p.scenes[key], SCENE_FILES[file]), sort_keys=True,
                                     default=str),)
             p.owners.setdefault(file, {})[key] = first.setdefault((file, identity), key)
+
+
+def _flat(inputs):
+    """The paths of a job's named inputs (each a path or a list of paths)."""
+    for v in inputs.values():
+        yield from ([v] if isinstance(v, str) else v)
+
+
+# -- what the plan derives for the stages that read more than one scene ---------------------
+
+def _compaction_cases(p):
+    """Compaction-study case name (``compaction_mu{friction}``) -> scene key."""
+    return {f"compaction_mu{p.scenes[n].contact.friction:g}": n for n in p.study_scenes}
+
+
+def _sensitivity_runs(p):
+    """The sensitivity study's runs ``[variant, scene, seed, key]``, the baseline (the scenes'
+    whole ensembles) first."""
+    if p.sensitivity is None:
+        return []
+    runs = [["baseline", n, seed, key] for n in p.sensitivity.scenes
+            for seed, key in p.members[n].items()]
+    return runs + [[v, n, seed, key] for v, by_scene in p.sensitivity.members.items()
+                   for n, seeds in by_scene.items() for seed, key in seeds.items()]
+
+
+def _table_files(p):
+    return [p.scene_file(k, "compaction") for n in p.table for k in p.members[n].values()]
+
+
+def _error_inputs(p):
+    out = {"rows": [p.path("study-analytic")]}
+    if p.study_scenes:
+        out["rows"].append(p.path("study-compaction"))
+        if p.table:
+            out["ensemble"] = p.path("stress-table", "nc")
+    return out
+
+
+_INPUTS = {
+    "sweep-summary": lambda p, sweep: {
+        "compaction": [p.scene_file(k, "compaction") for k, *_ in p.sweep_cases[sweep]]},
+    "sweep-figures": lambda p, sweep: {"summary": p.path("sweep-summary", sweep=sweep)},
+    "stress-table": lambda p: {"compaction": _table_files(p),
+                               "reference": p.path("paper-reference")},
+    "catalog": lambda p: {"datasets": p.datasets()},
+    "study-compaction": lambda p: {
+        "settled": [p.scene_file(n, "settled") for n in _compaction_cases(p).values()]},
+    "study-error-vs-runtime": _error_inputs,
+    "study-stability-table": lambda p: {"cases": [p.path("study-stability-cases")] + (
+        [p.path("study-deep-column")] if p.enabled("study-deep-column") else [])},
+    "study-sensitivity": lambda p: {
+        f: [p.scene_file(key, f) for *_, key in _sensitivity_runs(p)]
+        for f in ("settled", "compaction")},
+    "study-janssen": lambda p: {"columns": [
+        p.path("study-janssen-columns", wall_friction=f"{mu:g}")
+        for mu in p.config["studies"]["janssen"]["wall_friction"]]},
+}
+"""Stage -> its named inputs, for the stages whose inputs are not one scene's files."""
+
+_DERIVED = {
+    "figure": (("function", "caption"), lambda p, scene, figure: {
+        k: p.figures[figure][k] for k in ("function", "caption")}),
+    "sweep-summary": (("coords",), lambda p, sweep: {"coords": {
+        c: [case[i] for case in p.sweep_cases[sweep]]
+        for i, c in ((1, "friction"), (2, "count"), (3, "seed"))}}),
+    "stress-table": (("members",), lambda p: {"members": {
+        n: [p.config["scenes"][n]["reference"], list(p.members[n])] for n in p.table}}),
+    "study-compaction": (("cases", "scenes", "names"), lambda p: {
+        "cases": list(_compaction_cases(p)),
+        "scenes": {c: parameters(p.scenes[n], "compact") for c, n in _compaction_cases(p).items()},
+        "names": {c: p.scenes[n].name for c, n in _compaction_cases(p).items()}}),
+    "study-error-vs-runtime": (("ensembles",), lambda p: {"ensembles": {
+        c: n for c, n in _compaction_cases(p).items() if n in p.table}}),
+    "study-sensitivity": (("runs", "variants", "radii", "seeds"), lambda p: {
+        "runs": [run[:3] for run in _sensitivity_runs(p)],
+        "variants": p.sensitivity.variants if p.sensitivity else {},
+        "radii": p.sensitivity.radii if p.sensitivity else [],
+        "seeds": p.sensitivity.seeds if p.sensitivity else 0}),
+}
+"""Stage -> (the names of the ``params:`` the plan derives for it, the function giving them)."""

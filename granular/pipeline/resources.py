@@ -8,6 +8,7 @@ import numpy as np
 from ..model.generate import explicit_particles, sphere_volume
 from ..model.memory import memory_estimate
 from ..model.timestep import choose_dt
+from .registry import STAGES
 
 THROUGHPUT = {True: 5.0e6, False: 1.3e7}
 """Particle-steps per second and core of the Gear-5 kernels, frictional (True) and
@@ -18,11 +19,9 @@ RUNTIME_SAFETY = 2.0       # slower nodes, denser packings, list rebuilds, outpu
 STARTUP_S = 120.0          # interpreter start, imports, numba compilation on a cold cache
 RUNTIME_FLOOR_MIN = 10     # no job asks for less (queues start short jobs as soon)
 ANALYSIS_S_PER_PARTICLE = 2.0e-3  # spheres, field, figures (s a particle), with a margin
-SIMULATED_STAGES = ("generate", "settle", "compact")
 PARTICLES_PER_THREAD = 4000
-"""A long simulating job asks for one thread per this many particles: two threads run a
-step 1.6-1.8x faster than one from about 8 000 particles on, and less below
-(benchmarks/README.md, scaling)."""
+"""A long simulating job asks for one thread per this many particles: where a second thread
+pays (measured: benchmarks/README.md, "Current figures", the scaling table)."""
 MAX_JOB_THREADS = 8        # a cap: more than two threads is not measured here
 PARALLEL_MIN_SECONDS = 60.0
 """A job whose kernels take less than this on one core (steps x particles / throughput,
@@ -83,7 +82,8 @@ def job_threads(n_particles, core_seconds):
 
 def job_resources(scene, stage, attempt=1):
     """What a workflow job of ``stage`` on ``scene`` asks a cluster for:
-    ``{"threads", "mem_mb", "runtime"}`` (threads, MB, minutes).
+    ``{"threads", "mem_mb", "runtime"}`` (threads, MB, minutes), by the stage's ``resources``
+    rule (:mod:`granular.pipeline.registry`: ``simulation`` or ``analysis``).
 
     - threads: :func:`job_threads` of the scene's particles and its one-core kernel time: 1,
       the serial kernels (bit for bit a local serial run's, on CPUs with FMA:
@@ -106,7 +106,7 @@ def job_resources(scene, stage, attempt=1):
     frictional = bool(scene.frictional)
     need = memory_estimate(n, frictional, len(scene.box.walls) + 1)
     threads = 1
-    if stage in SIMULATED_STAGES:
+    if STAGES[stage].resources == "simulation":
         steps = simulated_time(scene, stage) / time_step_estimate(scene)
         core_seconds = steps * n / THROUGHPUT[frictional]
         threads = job_threads(n, core_seconds)

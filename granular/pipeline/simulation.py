@@ -47,11 +47,6 @@ def _keep_last_good(err, scene, stage, out, parents):
     return None
 
 
-def _load_state(path, stage):
-    ds = datasets.open_dataset(path, stage)
-    return datasets.state_from_dataset(ds), ds.attrs["dataset_id"]
-
-
 def guarded(scene, stage, out, parents, fn):
     """``fn()``, keeping the last good state of a run that fails (``<out stem>.lastgood.nc``,
     named in the error) and writing nothing else."""
@@ -103,7 +98,7 @@ def run_settle(scene, out, initial=None, progress_every=5.0):
     check_memory(scene)                 # here, where the job runs (granular.pipeline.plan)
     parents, particles = (), None
     if initial is not None:
-        particles, pid = _load_state(initial, ("generate",))
+        particles, pid = datasets.open_state(initial, ("generate",))
         parents = (pid,)
     return _checkpointed(
         scene, "settle", out, parents,
@@ -117,7 +112,7 @@ def run_settle(scene, out, initial=None, progress_every=5.0):
 def run_compact(scene, settled, out, progress_every=5.0):
     """Write ``compaction.nc`` from a settled state file."""
     check_memory(scene)
-    state, pid = _load_state(settled, ("settle",))
+    state, pid = datasets.open_state(settled, ("settle",))
     return _checkpointed(
         scene, "compact", out, (pid,),
         lambda ck: runs.compact(scene, state, progress_every, ck),
@@ -131,7 +126,7 @@ def run_trajectory(scene, out, duration, interval, initial=None, progress_every=
     """Write a trajectory file: the full state every ``interval`` (s) for ``duration`` (s)."""
     parents, particles = (), generate.particles(scene)      # (which checks the memory)
     if initial is not None:
-        particles, pid = _load_state(initial, ("generate", "settle", "compact"))
+        particles, pid = datasets.open_state(initial, ("generate", "settle", "compact"))
         parents = (pid,)
     frames, dt = guarded(scene, "trajectory", out, parents,
                          lambda: runs.trajectory(scene, particles, duration, interval,

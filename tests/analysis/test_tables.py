@@ -9,7 +9,7 @@ import yaml
 from granular.analysis import tables
 from granular.io import datasets
 from granular.model.scene import Scene
-from granular.pipeline import analysis as stages_analysis
+from granular.pipeline import postprocess
 from granular.pipeline import simulation
 
 from pathlib import Path
@@ -48,7 +48,7 @@ def compacted(tmp_path_factory):
         sc = _tiny(seed)
         simulation.run_settle(sc, d / f"settled{seed}.nc")
         simulation.run_compact(sc, d / f"settled{seed}.nc", d / f"compaction{seed}.nc")
-    stages_analysis.run_paper_reference(VALUES, d / "ref.nc")
+    postprocess.run_paper_reference(VALUES, d / "ref.nc")
     return d
 
 
@@ -95,7 +95,7 @@ def test_ensemble_files_hold_every_member_and_the_statistics(compacted, tmp_path
     import pandas as pd
     files = {1: compacted / "compaction1.nc", 2: compacted / "compaction2.nc"}
     out = {k: tmp_path / f"t.{k}" for k in ("nc", "csv", "md", "png")}
-    stages_analysis.run_stress_table({"a": ("mu0", files), "b": (None, {1: files[1]})},
+    postprocess.run_stress_table({"a": ("mu0", files), "b": (None, {1: files[1]})},
                                      compacted / "ref.nc", out["nc"], out["csv"], out["md"],
                                      out["png"], at=0.05)
     ens = datasets.open_dataset(out["nc"], "stress-table")

@@ -1,5 +1,5 @@
-"""The code table of granular.pipeline.params: every rule names a stage whose entry points
-exist, and each stage's fingerprint covers the writing of its output."""
+"""The code of each stage (granular.pipeline.params): every stage's entry points exist, and
+each stage's fingerprint covers the writing of its output."""
 
 import re
 from pathlib import Path
@@ -8,19 +8,13 @@ import pytest
 import yaml
 
 from granular.io import provenance
-from granular.pipeline.params import STAGE_CODE, figure_code, stage_code
+from granular.pipeline.params import figure_code, stage_code
+from granular.pipeline.registry import STAGE_CODE
 
 ROOT = Path(__file__).resolve().parents[2]
-RULES = sorted((ROOT / "workflow" / "rules").glob("*.smk"))
 
 
-def test_every_rule_names_a_stage_of_the_table():
-    named = {m for p in RULES for m in re.findall(r'code_of\("([^"]+)"\)', p.read_text())}
-    assert named, "no rule names its code"
-    assert named <= set(STAGE_CODE), named - set(STAGE_CODE)
-
-
-@pytest.mark.parametrize("key", sorted(STAGE_CODE))
+@pytest.mark.parametrize("key", sorted(set(STAGE_CODE) - {"figure"}))   # figures: below
 def test_every_stage_resolves_and_reaches_the_writing_of_its_output(key):
     """Every output is written through ``atomic_path``: a stage whose closure misses it has
     entry points that are not what its rule runs."""

@@ -10,7 +10,7 @@ import pytest
 from jupyter_client.kernelspec import KernelSpecManager, NoSuchKernel
 from nbclient import NotebookClient
 
-from granular.pipeline import analysis, simulation
+from granular.pipeline import postprocess, simulation
 from granular.model.scene import Scene
 import scenes
 
@@ -32,9 +32,9 @@ def results(tmp_path_factory):
     ids = {"initial": simulation.run_generate(scene, d / "initial.nc")}
     ids["settled"] = simulation.run_settle(scene, d / "settled.nc", initial=d / "initial.nc")
     ids["compaction"] = simulation.run_compact(scene, d / "settled.nc", d / "compaction.nc")
-    ids["spheres"] = analysis.run_spheres(d / "compaction.nc", d / "spheres.nc",
+    ids["spheres"] = postprocess.run_spheres(d / "compaction.nc", d / "spheres.nc",
                                         spacing=0.1, radius=0.1)
-    ids["field"] = analysis.run_field(d / "spheres.nc", d / "field.nc", spacing=0.05)
+    ids["field"] = postprocess.run_field(d / "spheres.nc", d / "field.nc", spacing=0.05)
     return results, ids
 
 

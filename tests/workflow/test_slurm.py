@@ -78,7 +78,7 @@ def test_long_runs_of_large_scenes_ask_for_threads():
     two = _scene(particles={"count": 2 * per}, contact={"friction": 0.3}, settle=long_settle)
     assert resources.job_resources(two, "settle")["threads"] == 2
     assert resources.job_resources(two, "generate")["threads"] == 1      # nothing to simulate
-    assert resources.job_resources(two, "figures")["threads"] == 1
+    assert resources.job_resources(two, "figure")["threads"] == 1
     huge = _scene(particles={"count": 200_000}, settle=long_settle)
     assert resources.job_resources(huge, "settle")["threads"] == resources.MAX_JOB_THREADS
     small = _scene(particles={"count": per - 1}, contact={"friction": 0.3}, settle=long_settle)
@@ -98,7 +98,7 @@ def test_tiny_scene_gets_the_floor():
     """A smoke-sized scene asks for the floor of runtime and about the Python baseline."""
     tiny = _scene(particles={"count": 24, "total_mass": None}, box={"upper": [0.3, 0.2, None]},
                   settle={"max_time": 10.0})
-    for stage in ("generate", "settle", "compact", "figures"):
+    for stage in ("generate", "settle", "compact", "figure"):
         r = resources.job_resources(tiny, stage)
         assert r["runtime"] == resources.RUNTIME_FLOOR_MIN, stage
         assert resources.BASELINE_MB <= r["mem_mb"] <= resources.BASELINE_MB + 100, stage

@@ -3,38 +3,33 @@
 
 rule spheres:
     input:
-        scene_input(ANALYSIS["spheres"]["state"]),
+        unpack(inputs("spheres")),
     output:
-        f"{RESULTS}/{{scene}}/spheres.nc",
+        **outputs("spheres"),
     log:
-        f"{RESULTS}/{{scene}}/logs/spheres.log",
+        log_of("spheres"),
     benchmark:
-        f"{RESULTS}/{{scene}}/benchmarks/spheres.tsv"
+        benchmark_of("spheres")
     resources:
-        mem_mb=job_resource("spheres", "mem_mb"),
-        runtime=job_resource("spheres", "runtime"),
+        **resources_of("spheres"),
     params:
-        code=code_of("spheres"),
-        spacing=ANALYSIS["spheres"]["spacing"],
-        radius=ANALYSIS["spheres"]["radius"],
+        **params("spheres"),
     script:
         "../scripts/spheres.py"
 
 
 rule field:
     input:
-        scene_input("spheres"),
+        unpack(inputs("field")),
     output:
-        f"{RESULTS}/{{scene}}/field.nc",
+        **outputs("field"),
     log:
-        f"{RESULTS}/{{scene}}/logs/field.log",
+        log_of("field"),
     benchmark:
-        f"{RESULTS}/{{scene}}/benchmarks/field.tsv"
+        benchmark_of("field")
     resources:
-        mem_mb=job_resource("field", "mem_mb"),
-        runtime=job_resource("field", "runtime"),
+        **resources_of("field"),
     params:
-        code=code_of("field"),
-        spacing=ANALYSIS["field"]["spacing"],
+        **params("field"),
     script:
         "../scripts/field.py"

@@ -4,42 +4,31 @@
 
 rule figure:
     input:
-        figure_input,
+        unpack(inputs("figure")),
     output:
-        report(
-            f"{RESULTS}/{{scene}}/figures/{{figure}}.png",
-            caption="../report/figure.rst",
-            category="{scene}",
-        ),
+        **outputs("figure"),
     log:
-        f"{RESULTS}/{{scene}}/logs/{{figure}}.log",
+        log_of("figure"),
     benchmark:
-        f"{RESULTS}/{{scene}}/benchmarks/{{figure}}.tsv"
+        benchmark_of("figure")
     resources:
-        mem_mb=job_resource("figures", "mem_mb"),
-        runtime=job_resource("figures", "runtime"),
+        **resources_of("figure"),
     params:
-        code=figure_code_of,
-        function=figure_entry("function"),
-        caption=figure_entry("caption"),
+        **params("figure"),
     script:
         "../scripts/figure.py"
 
 
 rule sweep_figures:
     input:
-        f"{RESULTS}/sweeps/{{sweep}}/summary.nc",
+        unpack(inputs("sweep-figures")),
     output:
-        report(
-            expand(f"{RESULTS}/sweeps/{{{{sweep}}}}/{{f}}.png", f=SWEEP_FIGURES),
-            caption="../report/sweep.rst",
-            category="sweep {sweep}",
-        ),
+        **outputs("sweep-figures"),
     log:
-        f"{RESULTS}/sweeps/{{sweep}}/logs/figures.log",
+        log_of("sweep-figures"),
     benchmark:
-        f"{RESULTS}/sweeps/{{sweep}}/benchmarks/figures.tsv"
+        benchmark_of("sweep-figures")
     params:
-        code=code_of("sweep-figures"),
+        **params("sweep-figures"),
     script:
         "../scripts/sweep_figures.py"

@@ -3,36 +3,32 @@
 
 rule vtp:
     input:
-        settled=scene_input("settled"),
-        final=scene_input("compaction"),
+        unpack(inputs("vtp")),
     output:
-        settled=f"{RESULTS}/{{scene}}/settled.vtp",
-        final=f"{RESULTS}/{{scene}}/final.vtp",
+        **outputs("vtp"),
     log:
-        f"{RESULTS}/{{scene}}/logs/vtp.log",
+        log_of("vtp"),
     benchmark:
-        f"{RESULTS}/{{scene}}/benchmarks/vtp.tsv"
+        benchmark_of("vtp")
     resources:
-        mem_mb=job_resource("vtp", "mem_mb"),
-        runtime=job_resource("vtp", "runtime"),
+        **resources_of("vtp"),
     params:
-        code=code_of("vtp"),
+        **params("vtp"),
     script:
         "../scripts/vtp.py"
 
 
 rule sweep_summary:
     input:
-        sweep_cases_compaction,
+        unpack(inputs("sweep-summary")),
     output:
-        f"{RESULTS}/sweeps/{{sweep}}/summary.nc",
+        **outputs("sweep-summary"),
     log:
-        f"{RESULTS}/sweeps/{{sweep}}/logs/summary.log",
+        log_of("sweep-summary"),
     benchmark:
-        f"{RESULTS}/sweeps/{{sweep}}/benchmarks/summary.tsv"
+        benchmark_of("sweep-summary")
     params:
-        code=code_of("sweep-summary"),
-        coords=sweep_case_coords,
+        **params("sweep-summary"),
     script:
         "../scripts/sweep_summary.py"
 
@@ -41,53 +37,36 @@ rule paper_reference:
     input:
         "workflow/data/paper_values.yaml",
     output:
-        f"{RESULTS}/paper_reference.nc",
+        **outputs("paper-reference"),
     log:
-        f"{RESULTS}/logs/paper_reference.log",
+        log_of("paper-reference"),
     params:
-        code=code_of("paper-reference"),
+        **params("paper-reference"),
     script:
         "../scripts/paper_reference.py"
 
 
 rule stress_table:
     input:
-        compaction=table_compactions,
-        reference=f"{RESULTS}/paper_reference.nc",
+        unpack(inputs("stress-table")),
     output:
-        nc=f"{RESULTS}/tables/stress_ensemble.nc",
-        csv=report(
-            f"{RESULTS}/tables/stress_tensors.csv",
-            caption="../report/table.rst",
-            category="tables",
-        ),
-        md=f"{RESULTS}/tables/stress_tensors.md",
-        png=report(
-            f"{RESULTS}/tables/stress_tensors.png",
-            caption="../report/table_figure.rst",
-            category="tables",
-        ),
+        **outputs("stress-table"),
     log:
-        f"{RESULTS}/logs/stress_table.log",
+        log_of("stress-table"),
     params:
-        code=code_of("stress-table"),
-        members=table_members(),
+        **params("stress-table"),
     script:
         "../scripts/stress_table.py"
 
 
 rule catalog:
     input:
-        dataset_targets(),
+        unpack(inputs("catalog")),
     output:
-        report(
-            f"{RESULTS}/catalog.csv",
-            caption="../report/catalog.rst",
-            category="datasets",
-        ),
+        **outputs("catalog"),
     log:
-        f"{RESULTS}/logs/catalog.log",
+        log_of("catalog"),
     params:
-        code=code_of("catalog"),
+        **params("catalog"),
     script:
         "../scripts/catalog.py"

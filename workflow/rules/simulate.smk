@@ -3,60 +3,51 @@
 
 rule generate:
     output:
-        f"{RESULTS}/{{scene}}/initial.nc",
+        **outputs("generate"),
     log:
-        f"{RESULTS}/{{scene}}/logs/generate.log",
+        log_of("generate"),
     benchmark:
-        f"{RESULTS}/{{scene}}/benchmarks/generate.tsv"
-    threads: job_threads("generate")
+        benchmark_of("generate")
+    threads: threads_of("generate")
     resources:
-        mem_mb=job_resource("generate", "mem_mb"),
-        runtime=job_resource("generate", "runtime"),
+        **resources_of("generate"),
     params:
-        code=code_of("generate"),
-        scene=stage_params("generate"),
-        name=scene_name,
+        **params("generate"),
     script:
         "../scripts/generate.py"
 
 
 rule settle:
     input:
-        scene_input("initial"),
+        unpack(inputs("settle")),
     output:
-        f"{RESULTS}/{{scene}}/settled.nc",
+        **outputs("settle"),
     log:
-        f"{RESULTS}/{{scene}}/logs/settle.log",
+        log_of("settle"),
     benchmark:
-        f"{RESULTS}/{{scene}}/benchmarks/settle.tsv"
-    threads: job_threads("settle")
+        benchmark_of("settle")
+    threads: threads_of("settle")
     resources:
-        mem_mb=job_resource("settle", "mem_mb"),
-        runtime=job_resource("settle", "runtime"),
+        **resources_of("settle"),
     params:
-        code=code_of("settle"),
-        scene=stage_params("settle"),
-        name=scene_name,
+        **params("settle"),
     script:
         "../scripts/settle.py"
 
 
 rule compact:
     input:
-        scene_input("settled"),
+        unpack(inputs("compact")),
     output:
-        f"{RESULTS}/{{scene}}/compaction.nc",
+        **outputs("compact"),
     log:
-        f"{RESULTS}/{{scene}}/logs/compact.log",
+        log_of("compact"),
     benchmark:
-        f"{RESULTS}/{{scene}}/benchmarks/compact.tsv"
-    threads: job_threads("compact")
+        benchmark_of("compact")
+    threads: threads_of("compact")
     resources:
-        mem_mb=job_resource("compact", "mem_mb"),
-        runtime=job_resource("compact", "runtime"),
+        **resources_of("compact"),
     params:
-        code=code_of("compact"),
-        scene=stage_params("compact"),
-        name=scene_name,
+        **params("compact"),
     script:
         "../scripts/compact.py"

@@ -1,182 +1,131 @@
-# Numerical studies under {RESULTS}/studies/: error against run time of Gear-5 and Verlet
-# (analytic impacts, sliding, the paper's compaction at several time steps, beside the
-# ensembles' spread), the stability suite (stiff and extreme scenes, dt: auto and a too-large
-# dt) and the sensitivity of the paper's table to what the paper leaves open (its variants'
-# simulations are ordinary scenes: simulate.smk). Settings: the config's
-# `studies:` section (defaults in workflow/schemas/config.schema.yaml); the targets and
-# lookups are in common.smk.
+# Numerical studies under results/studies/: error against run time of Gear-5 and Verlet, the
+# stability suite, the sensitivity of the paper's table and Janssen's columns. Settings: the
+# config's `studies:` section (defaults in workflow/schemas/config.schema.yaml); what each
+# reads and writes: granular.pipeline.registry and granular.pipeline.plan.
 
 
 rule study_analytic:
     output:
-        f"{STUDY_DIR}/analytic.nc",
+        **outputs("study-analytic"),
     log:
-        f"{STUDY_DIR}/logs/analytic.log",
+        log_of("study-analytic"),
     benchmark:
-        f"{STUDY_DIR}/benchmarks/analytic.tsv"
+        benchmark_of("study-analytic")
     params:
-        code=code_of("study-analytic"),
-        repeat=STUDIES["analytic"]["repeat"],
+        **params("study-analytic"),
     script:
         "../scripts/study_analytic.py"
 
 
 rule study_compaction:
     input:
-        study_compaction_settled,
+        unpack(inputs("study-compaction")),
     output:
-        f"{STUDY_DIR}/compaction_dt.nc",
+        **outputs("study-compaction"),
     log:
-        f"{STUDY_DIR}/logs/compaction.log",
+        log_of("study-compaction"),
     benchmark:
-        f"{STUDY_DIR}/benchmarks/compaction.tsv"
+        benchmark_of("study-compaction")
     params:
-        code=code_of("study-compaction"),
-        cases=STUDY_COMPACTION["cases"],
-        scenes=STUDY_COMPACTION["scenes"],
-        names=STUDY_COMPACTION["names"],
-        duration=STUDIES["compaction"]["duration"],
+        **params("study-compaction"),
     script:
         "../scripts/study_compaction.py"
 
 
 rule study_error_vs_runtime:
     input:
-        **study_error_inputs(),
+        unpack(inputs("study-error-vs-runtime")),
     output:
-        nc=f"{STUDY_DIR}/error_vs_runtime.nc",
-        png=report(
-            f"{STUDY_DIR}/error_vs_runtime.png",
-            caption="../report/study_error_vs_runtime.rst",
-            category="studies",
-        ),
-        md=f"{STUDY_DIR}/error_vs_runtime.md",
+        **outputs("study-error-vs-runtime"),
     log:
-        f"{STUDY_DIR}/logs/error_vs_runtime.log",
+        log_of("study-error-vs-runtime"),
     benchmark:
-        f"{STUDY_DIR}/benchmarks/error_vs_runtime.tsv"
+        benchmark_of("study-error-vs-runtime")
     params:
-        code=code_of("study-error-vs-runtime"),
-        ensembles=study_error_ensembles(),
+        **params("study-error-vs-runtime"),
     script:
         "../scripts/study_error_vs_runtime.py"
 
 
 rule study_sensitivity:
     input:
-        settled=sensitivity_files("settled"),
-        compaction=sensitivity_files("compaction"),
+        unpack(inputs("study-sensitivity")),
     output:
-        nc=f"{STUDY_DIR}/sensitivity.nc",
-        md=f"{STUDY_DIR}/sensitivity.md",
-        png=report(
-            f"{STUDY_DIR}/sensitivity.png",
-            caption="../report/study_sensitivity.rst",
-            category="studies",
-        ),
+        **outputs("study-sensitivity"),
     log:
-        f"{STUDY_DIR}/logs/sensitivity.log",
+        log_of("study-sensitivity"),
     benchmark:
-        f"{STUDY_DIR}/benchmarks/sensitivity.tsv"
+        benchmark_of("study-sensitivity")
     params:
-        code=code_of("study-sensitivity"),
-        runs=sensitivity_runs() if SENSITIVITY else [],
-        variants=SENSITIVITY.variants if SENSITIVITY else {},
-        radii=SENSITIVITY.radii if SENSITIVITY else [],
-        seeds=SENSITIVITY.seeds if SENSITIVITY else 0,
-        spheres=ANALYSIS["spheres"],
-        field=ANALYSIS["field"],
+        **params("study-sensitivity"),
     script:
         "../scripts/study_sensitivity.py"
 
 
 rule study_janssen_columns:
     output:
-        f"{STUDY_DIR}/janssen/mu{{wall_friction}}.nc",
+        **outputs("study-janssen-columns"),
     log:
-        f"{STUDY_DIR}/logs/janssen_mu{{wall_friction}}.log",
+        log_of("study-janssen-columns"),
     benchmark:
-        f"{STUDY_DIR}/benchmarks/janssen_mu{{wall_friction}}.tsv"
+        benchmark_of("study-janssen-columns")
     params:
-        code=code_of("study-janssen-columns"),
-        side=JANSSEN["side"],
-        heights=JANSSEN["heights"],
-        particle_friction=JANSSEN["particle_friction"],
-        seed=JANSSEN["seed"],
-        max_time=JANSSEN["max_time"],
+        **params("study-janssen-columns"),
     script:
         "../scripts/study_janssen_columns.py"
 
 
 rule study_janssen:
     input:
-        janssen_columns(),
+        unpack(inputs("study-janssen")),
     output:
-        nc=f"{STUDY_DIR}/janssen.nc",
-        md=report(
-            f"{STUDY_DIR}/janssen.md",
-            caption="../report/study_janssen.rst",
-            category="studies",
-        ),
-        png=report(
-            f"{STUDY_DIR}/janssen.png",
-            caption="../report/study_janssen.rst",
-            category="studies",
-        ),
+        **outputs("study-janssen"),
     log:
-        f"{STUDY_DIR}/logs/janssen.log",
+        log_of("study-janssen"),
     benchmark:
-        f"{STUDY_DIR}/benchmarks/janssen.tsv"
+        benchmark_of("study-janssen")
     params:
-        code=code_of("study-janssen"),
+        **params("study-janssen"),
     script:
         "../scripts/study_janssen.py"
 
 
 rule study_stability_cases:
     output:
-        f"{STUDY_DIR}/stability_cases.nc",
+        **outputs("study-stability-cases"),
     log:
-        f"{STUDY_DIR}/logs/stability_cases.log",
+        log_of("study-stability-cases"),
     benchmark:
-        f"{STUDY_DIR}/benchmarks/stability_cases.tsv"
+        benchmark_of("study-stability-cases")
     params:
-        code=code_of("study-stability-cases"),
-        duration=STUDIES["stability"]["duration"],
+        **params("study-stability-cases"),
     script:
         "../scripts/study_stability_cases.py"
 
 
 rule study_deep_column:
     output:
-        f"{STUDY_DIR}/deep_column.nc",
+        **outputs("study-deep-column"),
     log:
-        f"{STUDY_DIR}/logs/deep_column.log",
+        log_of("study-deep-column"),
     benchmark:
-        f"{STUDY_DIR}/benchmarks/deep_column.tsv"
+        benchmark_of("study-deep-column")
     params:
-        code=code_of("study-deep-column"),
-        n_particles=STUDIES["deep_column"]["count"],
-        duration=STUDIES["deep_column"]["duration"],
+        **params("study-deep-column"),
     script:
         "../scripts/study_deep_column.py"
 
 
 rule study_stability:
     input:
-        study_stability_inputs(),
+        unpack(inputs("study-stability-table")),
     output:
-        nc=f"{STUDY_DIR}/stability.nc",
-        md=report(
-            f"{STUDY_DIR}/stability.md",
-            caption="../report/study_stability.rst",
-            category="studies",
-        ),
+        **outputs("study-stability-table"),
     log:
-        f"{STUDY_DIR}/logs/stability.log",
+        log_of("study-stability-table"),
     benchmark:
-        f"{STUDY_DIR}/benchmarks/stability.tsv"
+        benchmark_of("study-stability-table")
     params:
-        code=code_of("study-stability-table"),
+        **params("study-stability-table"),
     script:
         "../scripts/study_stability.py"

@@ -1,5 +1,5 @@
-from granular.pipeline import analysis
+from granular.pipeline import postprocess
 from granular.pipeline.logs import log_to
 
 log_to(snakemake.log[0])
-analysis.run_field(snakemake.input[0], snakemake.output[0], snakemake.params.spacing)
+postprocess.run_field(snakemake.input[0], snakemake.output[0], snakemake.params.spacing)

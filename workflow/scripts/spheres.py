@@ -1,6 +1,6 @@
-from granular.pipeline import analysis
+from granular.pipeline import postprocess
 from granular.pipeline.logs import log_to
 
 log_to(snakemake.log[0])
-analysis.run_spheres(snakemake.input[0], snakemake.output[0], snakemake.params.spacing,
+postprocess.run_spheres(snakemake.input[0], snakemake.output[0], snakemake.params.spacing,
                      snakemake.params.radius)

@@ -1,4 +1,4 @@
-from granular.pipeline import analysis
+from granular.pipeline import postprocess
 from granular.pipeline.logs import log_to
 
 log_to(snakemake.log[0])
@@ -6,5 +6,5 @@ files = iter(snakemake.input.compaction)  # the members' files, scene by scene, 
 scenes = {name: (case, {seed: next(files) for seed in seeds})
           for name, (case, seeds) in snakemake.params.members.items()}
 out = snakemake.output
-analysis.run_stress_table(scenes, snakemake.input.reference, out.nc, out.csv, out.md,
+postprocess.run_stress_table(scenes, snakemake.input.reference, out.nc, out.csv, out.md,
                           out.png)

@@ -13,15 +13,10 @@ from ..plots.tables import stress_ensemble
 from .params import stage_code
 
 
-def _load_state(path, stage):
-    ds = datasets.open_dataset(path, stage)
-    return datasets.state_from_dataset(ds), ds.attrs["dataset_id"]
-
-
 def run_spheres(state_file, out, spacing, radius):
     """Write ``spheres.nc``: representative spheres of ``radius`` (m) on a lattice of
     ``spacing`` (m) through the final state of ``state_file`` (settled or compaction)."""
-    state, pid = _load_state(state_file, ("settle", "compact"))
+    state, pid = datasets.open_state(state_file, ("settle", "compact"))
     axes, index, centres, measured = spheres.lattice(state, spacing, radius)
     lower, upper = stress.box_bounds(state)
     return datasets.write(datasets.spheres_dataset(axes, index, centres, radius, measured,
