@@ -1,11 +1,12 @@
 """The workflow's stages as file-to-file steps, and what the workflow needs around them.
 
+- :mod:`granular.pipeline.registry`    every stage declared once: code, sections, outputs, resources
+- :mod:`granular.pipeline.plan`        every scene of a config validated before any job; the jobs
 - :mod:`granular.pipeline.simulation`  generate, settle, compact, trajectory (the engine)
-- :mod:`granular.pipeline.analysis`    spheres, field, sweep summaries, the paper's table
+- :mod:`granular.pipeline.postprocess` spheres, field, sweep summaries, the paper's table
 - :mod:`granular.pipeline.figures`     the paper's figures and the sweep figures
-- :mod:`granular.pipeline.params`      the scene sections each stage depends on
+- :mod:`granular.pipeline.params`      a stage's parameters from its scene, its code
 - :mod:`granular.pipeline.checkpoint`  the checkpoint file of a long stage
-- :mod:`granular.pipeline.plan`        every scene of a config, validated before any job
 - :mod:`granular.pipeline.resources`   what a job asks a cluster for
 - :mod:`granular.pipeline.logs`        a job's log file
 

@@ -182,6 +182,7 @@ def test_sensitivity_variants_run_on_the_first_seeds_and_share_what_they_can():
     ({"studies": {"sensitivity": {"variants": [
         {"name": "x", "scene": {"settle": {"energy": "rotational"}}}]}}}, "settle.energy"),
     ({"studies": {"sensitivity": {"scenes": ["nope"]}}}, "studies.sensitivity.scenes"),
+    ({"studies": {"compaction": {"scenes": ["nope"]}}}, "studies.compaction.scenes"),
 ])
 def test_a_wrong_ensemble_or_sensitivity_setting_names_its_key(change, key):
     """Settings the study cannot run with stop the plan with one error naming the key."""
