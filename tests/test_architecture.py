@@ -9,64 +9,42 @@ from pathlib import Path
 
 import pytest
 
+from granular.sources import imports_top, module_paths, package_imports
+
 PACKAGE = Path(__file__).resolve().parents[1] / "granular"
 
+BASE = {"sources"}
+"""Base layers, below ``model``: modules that import nothing of the package, so every layer may
+import them (``sources``, the import-graph walker)."""
+
 ALLOWED = {
-    "model": set(),
-    "analysis": {"model"},
-    "engine": {"model", "analysis"},
-    "io": {"model", "analysis"},
-    "plots": {"model", "analysis", "io"},
-    "pipeline": {"model", "analysis", "engine", "io", "plots"},
-    "studies": {"model", "analysis", "engine", "io", "plots", "pipeline"},
-    "cli": {"model", "analysis", "engine", "io", "plots", "pipeline", "studies"},
+    "sources": set(),
+    "model": set(BASE),
+    "analysis": {"model"} | BASE,
+    "engine": {"model", "analysis"} | BASE,
+    "io": {"model", "analysis"} | BASE,
+    "plots": {"model", "analysis", "io"} | BASE,
+    "pipeline": {"model", "analysis", "engine", "io", "plots"} | BASE,
+    "studies": {"model", "analysis", "engine", "io", "plots", "pipeline"} | BASE,
+    "cli": {"model", "analysis", "engine", "io", "plots", "pipeline", "studies"} | BASE,
 }
 """Layer -> the layers it may import (its own always, and the top package for its version)."""
 
-NUMBA_FREE = ("analysis", "io", "plots", "model", "pipeline.analysis", "pipeline.figures",
-              "pipeline.params", "pipeline.plan", "pipeline.resources", "pipeline.logs")
+NUMBA_FREE = ("sources", "analysis", "io", "plots", "model", "pipeline.analysis",
+              "pipeline.figures", "pipeline.params", "pipeline.plan", "pipeline.resources",
+              "pipeline.logs")
 """Modules (or whole layers) that must not reach the engine or numba, however indirectly."""
 
 
-def _module_name(path):
-    rel = path.relative_to(PACKAGE.parent).with_suffix("")
-    parts = list(rel.parts)
-    if parts[-1] == "__init__":
-        parts.pop()
-    return ".".join(parts)
-
-
 def _modules():
-    return {_module_name(p): p for p in PACKAGE.rglob("*.py")}
+    return module_paths(PACKAGE)
 
 
 def _imports(name, path, modules):
     """The package modules ``name`` imports (at any depth of its code), and whether it
     imports numba itself."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
-    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-    found, numba = set(), False
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            for a in node.names:
-                numba |= a.name.split(".")[0] == "numba"
-                if a.name.split(".")[0] == "granular":
-                    found.add(a.name)
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")
-                base = base[:len(base) - (node.level - 1)]
-                target = ".".join(base + ([node.module] if node.module else []))
-            else:
-                target = node.module or ""
-                numba |= target.split(".")[0] == "numba"
-                if target.split(".")[0] != "granular":
-                    continue
-            found.add(target)
-            for a in node.names:               # `from . import x` names modules too
-                if f"{target}.{a.name}" in modules:
-                    found.add(f"{target}.{a.name}")
-    return {m for m in found if m in modules and m != name}, numba
+    return package_imports(name, path, modules, tree), imports_top(path, "numba", tree)
 
 
 @pytest.fixture(scope="module")

@@ -29,7 +29,6 @@ load), so saves happen one at a time and a load never sees an index entry whose 
 yet written.
 """
 
-import ast
 import contextlib
 import functools
 import hashlib
@@ -38,46 +37,17 @@ import shutil
 import sys
 from pathlib import Path
 
+from ..sources import imports_top, module_paths, package_imports
+
 ENGINE = Path(__file__).resolve().parent
 PACKAGE = ENGINE.parent
 PREFIX = "numba-"
 
 
-def _imports(path, package):
-    """The modules of ``package`` (a folder) that the module at ``path`` imports, as paths."""
-    found = set()
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-        if isinstance(node, ast.ImportFrom) and node.level:
-            base = path.parent
-            for _ in range(node.level - 1):
-                base = base.parent
-            modules = [(node.module or "").split(".")]
-        elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith(package.name):
-            base, modules = package.parent, [node.module.split(".")]
-        elif isinstance(node, ast.Import):
-            base = package.parent
-            modules = [a.name.split(".") for a in node.names
-                       if a.name.split(".")[0] == package.name]
-        else:
-            continue
-        for parts in modules:
-            target = base.joinpath(*[x for x in parts if x])
-            names = [a.name for a in node.names] if isinstance(node, ast.ImportFrom) else []
-            candidates = [target.with_suffix(".py"), target / "__init__.py"]
-            found.update(c for c in candidates + [target / f"{n}.py" for n in names]
-                         if c.is_file())
-    return found
-
-
-def _uses_numba(path):
-    tree = ast.parse(path.read_text(encoding="utf-8"))
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import) and any(a.name.split(".")[0] == "numba"
-                                                for a in node.names):
-            return True
-        if isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] == "numba":
-            return True
-    return False
+def _imports(path, modules, names):
+    """The modules of ``modules`` (``{dotted name: path}`` of the package) that the module at
+    ``path`` imports, as paths (``names``: ``{path: dotted name}``)."""
+    return {modules[m] for m in package_imports(names[path], path, modules)}
 
 
 def kernel_sources(engine=None):
@@ -85,14 +55,16 @@ def kernel_sources(engine=None):
     folder that imports numba, and the package modules those import, transitively."""
     engine = ENGINE if engine is None else Path(engine)
     package = engine.parent
-    todo = [p for p in sorted(engine.glob("*.py")) if _uses_numba(p)]
+    modules = module_paths(package)
+    names = {path: name for name, path in modules.items()}
+    todo = [p for p in sorted(engine.glob("*.py")) if imports_top(p, "numba")]
     seen = set()
     while todo:
         path = todo.pop()
         if path in seen:
             continue
         seen.add(path)
-        todo.extend(_imports(path, package) - seen)
+        todo.extend(_imports(path, modules, names) - seen)
     return sorted(seen)
 
 

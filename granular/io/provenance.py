@@ -25,6 +25,8 @@ from functools import lru_cache
 from pathlib import Path
 from typing import NamedTuple
 
+from ..sources import imports, module_paths
+
 PACKAGE = Path(__file__).resolve().parents[1]
 """The package folder whose sources are fingerprinted (``granular/``)."""
 
@@ -51,7 +53,6 @@ class _Module:
     def __init__(self, name, path, modules):
         tree = ast.parse(path.read_text(encoding="utf-8"))
         self.name = name
-        self.package = name if path.name == "__init__.py" else name.rpartition(".")[0]
         self.defs = {}
         self.imports = {}
         self.hashes = {}         # name -> digest of its definitions (filled when first asked)
@@ -64,28 +65,14 @@ class _Module:
                     for n in ast.walk(t):
                         if isinstance(n, ast.Name):
                             self.defs.setdefault(n.id, []).append(node)
-        for node in ast.walk(tree):              # imports anywhere, functions' own included
-            if isinstance(node, (ast.Import, ast.ImportFrom)):
-                self._import(node, modules)
-
-    def _import(self, node, modules):
-        if isinstance(node, ast.Import):
-            for a in node.names:
-                if a.name.split(".")[0] == PACKAGE.name:
-                    self.imports[a.asname or a.name.split(".")[0]] = (a.name, None)
-            return
-        if node.level:
-            base = self.package.split(".")
-            base = base[:len(base) - (node.level - 1)]
-            source = ".".join(base + ([node.module] if node.module else []))
-        else:
-            source = node.module or ""
-        if source.split(".")[0] != PACKAGE.name:
-            return
-        for a in node.names:
-            sub = f"{source}.{a.name}"
-            # `from . import stress` names a module; `from .stress import eq1` a definition
-            self.imports[a.asname or a.name] = (sub, None) if sub in modules else (source, a.name)
+        for i in imports(name, path, tree):      # imports anywhere, functions' own included
+            if i.module.split(".")[0] != PACKAGE.name:
+                continue
+            sub = f"{i.module}.{i.name}"
+            # `import granular.x`: a module; `from . import stress` names a module;
+            # `from .stress import eq1` a definition
+            self.imports[i.bound] = ((i.module, None) if i.name is None
+                                     else (sub, None) if sub in modules else (i.module, i.name))
 
 
 def _signature(root):
@@ -102,13 +89,7 @@ def _modules(root):
 
 @lru_cache(maxsize=8)
 def _parsed(root, signature):
-    root = Path(root)
-    paths = {}
-    for path in sorted(root.rglob("*.py")):
-        parts = list(path.relative_to(root.parent).with_suffix("").parts)
-        if parts[-1] == "__init__":
-            parts.pop()
-        paths[".".join(parts)] = path
+    paths = module_paths(root)
     return {name: _Module(name, path, paths) for name, path in paths.items()}
 
 
