@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from granular.sources import imports_top, module_paths, package_imports
+from granular.sources import Import, imports, imports_top, module_paths, package_imports
 
 PACKAGE = Path(__file__).resolve().parents[1] / "granular"
 
@@ -133,3 +133,29 @@ def test_an_analysis_or_figure_job_loads_no_numba():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "[]", out
+
+
+def test_the_walker_resolves_relative_imports_and_names_submodules(tmp_path):
+    """granular.sources, on a package of its own: ``from .. import x`` in a package's
+    ``__init__`` and in a module, aliases, imports inside functions, and
+    ``import a.b`` binding ``a``."""
+    pkg = tmp_path / "pkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "top.py").write_text("")
+    (pkg / "sub" / "__init__.py").write_text("from . import leaf\nfrom .. import top as t\n")
+    (pkg / "sub" / "leaf.py").write_text(
+        "import numba.core\nimport pkg.top\n"
+        "def f():\n    from ..top import g\n    from .leaf import h\n")
+    modules = module_paths(pkg)
+    assert set(modules) == {"pkg", "pkg.top", "pkg.sub", "pkg.sub.leaf"}
+    init, leaf = modules["pkg.sub"], modules["pkg.sub.leaf"]
+    assert imports("pkg.sub", init) == [Import("pkg.sub", "leaf", "leaf"),
+                                        Import("pkg", "top", "t")]
+    assert imports("pkg.sub.leaf", leaf) == [Import("numba.core", None, "numba"),
+                                             Import("pkg.top", None, "pkg"),
+                                             Import("pkg.top", "g", "g"),
+                                             Import("pkg.sub.leaf", "h", "h")]
+    assert package_imports("pkg.sub", init, modules) == {"pkg", "pkg.top", "pkg.sub.leaf"}
+    assert package_imports("pkg.sub.leaf", leaf, modules) == {"pkg.top"}
+    assert imports_top(leaf, "numba") and not imports_top(init, "numba")
