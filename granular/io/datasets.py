@@ -233,6 +233,16 @@ def write(ds, path, stage, parameters, parents=(), title=None, code=None):
     return did
 
 
+def concat(loaded, dim):
+    """The datasets ``loaded`` (as :func:`open_dataset` reads them) joined along ``dim``, each
+    variable's file encoding dropped: a string width or a dtype read from one file must not
+    truncate or cast another file's values when the join is written."""
+    joined = xr.concat(loaded, dim=dim)
+    for v in joined.variables.values():
+        v.encoding = {}
+    return joined
+
+
 def open_dataset(path, stage=None):
     """Open a granular dataset, loaded into memory; a truncated, foreign or wrong-stage file
     raises :class:`DatasetError` naming the file and what is wrong."""

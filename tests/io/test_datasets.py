@@ -295,6 +295,26 @@ def test_write_creates_folder_and_reads_back(tmp_path):
 # ---------------------------------------------------------------------- bad input files
 
 
+def test_concat_of_files_writes_every_value_as_read(tmp_path):
+    """Files joined by :func:`datasets.concat` and written again keep each file's values: the
+    first file's float32 and 2-character strings do not cast or cut the second's."""
+    first = xr.Dataset({"name": ("case", np.array(["ab"], dtype="S2")),
+                        "x": ("case", np.array([1.5], np.float32))})
+    second = xr.Dataset({"name": ("case", np.array(["abcdef"], dtype=object)),
+                         "x": ("case", np.array([0.1]))})
+    ids = [datasets.write(first, tmp_path / "a.nc", "test", {"n": 1}),
+           datasets.write(second, tmp_path / "b.nc", "test", {"n": 2})]
+    loaded = [datasets.open_dataset(tmp_path / f, "test") for f in ("a.nc", "b.nc")]
+    joined = datasets.concat(loaded, "case")
+    assert all(v.encoding == {} for v in joined.variables.values())
+    datasets.write(joined, tmp_path / "joined.nc", "test-joined", {}, ids)
+    back = datasets.open_dataset(tmp_path / "joined.nc", "test-joined")
+    assert back["x"].values.tolist() == [1.5, 0.1]          # 0.1 exactly, not float32's
+    assert [str(n, "ascii") if isinstance(n, bytes) else n
+            for n in back["name"].values] == ["ab", "abcdef"]
+    assert back.attrs["parents"] == " ".join(ids)
+
+
 def test_open_truncated_file_names_it(files, tmp_path):
     """A real dataset cut in half raises DatasetError naming the file."""
     data = files[0]["settled"].read_bytes()

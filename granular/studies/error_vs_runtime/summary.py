@@ -11,6 +11,7 @@ import numpy as np
 import xarray as xr
 
 from ...analysis.tables import summary as ensemble_summary
+from ...io import datasets
 from ...io.variables import ANALYTIC_FITS, ANALYTIC_ROWS, variable
 from ...model.timestep import DEFAULT_DT_FRACTION
 from .cases import LIMIT_FRACTION, QUANTITIES, SCHEMES
@@ -92,9 +93,7 @@ def summarise(datasets_in, target=TARGET, defaults=None):
     and ``recommended_dt_fraction(scheme)``: the smallest such fraction over the CRITICAL
     quantities, with the quantity that sets it."""
     defaults = dict(DEFAULT_DT_FRACTION if defaults is None else defaults)
-    rows = xr.concat([d[list(ANALYTIC_ROWS)] for d in datasets_in], dim="run")
-    for v in rows.variables.values():
-        v.encoding = {}            # a string width read from one input must not truncate others
+    rows = datasets.concat([d[list(ANALYTIC_ROWS)] for d in datasets_in], "run")
     refs = [d["reference_difference"] for d in datasets_in if "reference_difference" in d]
     case, qty, sch = (rows[k].values.astype(str) for k in ("case", "quantity", "scheme"))
     fits = []

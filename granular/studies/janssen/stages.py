@@ -71,9 +71,7 @@ def run_summary(inputs, out_nc, out_md, out_png):
     """Join the column files ``inputs``, fit Janssen's saturation per wall friction and write
     ``janssen.nc``, its Markdown report and its figure."""
     loaded = [datasets.open_dataset(f, "study-janssen-columns") for f in inputs]
-    columns = xr.concat(loaded, dim="column")
-    for v in columns.variables.values():
-        v.encoding = {}
+    columns = datasets.concat(loaded, "column")
     columns.attrs = {k: loaded[0].attrs[k] for k in ("side", "particle_friction")}
     ds = janssen_dataset(columns)
     datasets.write(ds, out_nc, "study-janssen", {}, [d.attrs["dataset_id"] for d in loaded],

@@ -2,8 +2,6 @@
 
 import os
 
-import xarray as xr
-
 from ...io import datasets
 from ...pipeline.params import stage_code
 from .cases import FACTOR, cases, deep_column_case
@@ -35,9 +33,7 @@ def run_column(out, count=20000, duration=1.0, factor=FACTOR):
 def run_table(inputs, out_nc, out_md):
     """Write ``stability.nc`` (every case of ``inputs``) and its table ``stability.md``."""
     loaded = [datasets.open_dataset(f, "study-stability") for f in inputs]
-    merged = xr.concat(loaded, dim="case")
-    for v in merged.variables.values():
-        v.encoding = {}
+    merged = datasets.concat(loaded, "case")
     merged.attrs = {"too_large_factor": loaded[0].attrs.get("too_large_factor", FACTOR)}
     datasets.write(merged, out_nc, "study-stability-table", {},
                    [d.attrs["dataset_id"] for d in loaded], title="stability suite",
