@@ -2,13 +2,17 @@
 
 The package by layer; imports run downwards only (docs/architecture.md):
 
-- :mod:`granular.model`     scenes (validated parameters, schema), generation, sweeps, time step
-- :mod:`granular.analysis`  stress (Eq. 1, Eq. 2), exact volumes, representative spheres, field
+- :mod:`granular.sources`   the package's import graph, read from its sources (base layer)
+- :mod:`granular.model`     scenes (validated parameters, schema), generation, sweeps, materials,
+  time step
+- :mod:`granular.analysis`  stress (Eq. 1, Eq. 2), exact volumes, representative spheres, field,
+  tables, Janssen's fit
 - :mod:`granular.engine`    the DEM engine and its numba kernels (the only user of numba)
 - :mod:`granular.io`        datasets (contract, provenance, atomic writes), catalog, ParaView
 - :mod:`granular.plots`     the paper's figures, sweep and study figures
 - :mod:`granular.pipeline`  the file-to-file stages the workflow runs, checkpoints, the plan
-- :mod:`granular.studies`   error against run time, the stability suite
+- :mod:`granular.studies`   error against run time, the stability suite, the sensitivity of the
+  table, Janssen's columns
 - :mod:`granular.cli`       ``granular run`` and friends
 """
 

@@ -3,13 +3,15 @@ through others, and the analysis and figure stages never load the engine or numb
 (docs/architecture.md, "Layers and the import rule")."""
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from granular.sources import Import, imports, imports_top, module_paths, package_imports
+from granular.sources import (Import, imports, imports_top, module_name, module_paths,
+                              package_imports)
 
 PACKAGE = Path(__file__).resolve().parents[1] / "granular"
 
@@ -159,3 +161,31 @@ def test_the_walker_resolves_relative_imports_and_names_submodules(tmp_path):
     assert package_imports("pkg.sub", init, modules) == {"pkg", "pkg.top", "pkg.sub.leaf"}
     assert package_imports("pkg.sub.leaf", leaf, modules) == {"pkg.top"}
     assert imports_top(leaf, "numba") and not imports_top(init, "numba")
+
+
+def _named(doc, package, name):
+    """Whether the docstring ``doc`` of the package ``package`` (dotted) names its module or
+    subpackage ``name``: by its dotted name, whole (``granular.model.scene``) or relative in
+    :mod: (```.scene```), or by its file name (``scene.py``; a subpackage ``scene/``)."""
+    patterns = (rf"(?<![\w.]){re.escape(f'{package}.{name}')}(?![\w])", rf"`\.{name}`",
+                rf"(?<![\w.]){name}\.py(?![\w])", rf"(?<![\w.]){name}/")
+    return any(re.search(p, doc) for p in patterns)
+
+
+def _packages():
+    return sorted(p.parent for p in PACKAGE.rglob("__init__.py"))
+
+
+@pytest.mark.parametrize("folder", _packages(), ids=lambda p: ".".join(p.relative_to(
+    PACKAGE.parent).parts))
+def test_every_package_docstring_names_its_modules(folder):
+    """A package's ``__init__.py`` docstring names each of its modules and subpackages, so
+    that it stays a true map of the package. Named means: by the dotted name, whole
+    (``granular.model.scene``) or relative as :mod: writes it (```.scene```), or by the
+    file name (``scene.py``; a subpackage ``scene/``); see :func:`_named`."""
+    package = module_name(folder / "__init__.py", PACKAGE)
+    doc = ast.get_docstring(ast.parse((folder / "__init__.py").read_text(encoding="utf-8")))
+    members = sorted([p.stem for p in folder.glob("*.py") if p.name != "__init__.py"]
+                     + [d.name for d in folder.iterdir() if (d / "__init__.py").is_file()])
+    missing = [m for m in members if not _named(doc or "", package, m)]
+    assert not missing, f"{package}'s docstring does not name {missing}"

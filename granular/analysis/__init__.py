@@ -6,5 +6,8 @@ imports only :mod:`granular.model` (never the engine, numba, io or plots).
 - :mod:`granular.analysis.spheres`   representative spheres: porosity and stress
 - :mod:`granular.analysis.field`     3-D cubic splines, principal stresses and directions
 - :mod:`granular.analysis.sweeps`    the numbers of a sweep's summary
-- :mod:`granular.analysis.tables`    the paper's comparison table
+- :mod:`granular.analysis.quantities`  the table's and the field's quantities: names, long
+  names, SI units and display (pure data)
+- :mod:`granular.analysis.tables`    the paper's comparison table over ensembles
+- :mod:`granular.analysis.janssen`   Janssen's saturation of the bottom weight and its fit
 """

@@ -4,6 +4,8 @@
 - :mod:`granular.io.datasets`   the netCDF datasets (contract, provenance, atomic writes) and
   their builders: states, settling, compaction, trajectories, spheres, field, sweep summary,
   the paper's reference values
+- :mod:`granular.io.provenance` which code made a dataset: a fingerprint of the sources a
+  stage depends on, and the checkout's git commit
 - :mod:`granular.io.catalog`    the catalog of a results folder and a dataset's lineage
 - :mod:`granular.io.paraview`   states as VTK XML PolyData (``.vtp``) for ParaView
 

@@ -1,8 +1,12 @@
-"""Numerical studies of the engine: error against run time of the two integrators
-(:mod:`granular.studies.error_vs_runtime`) and the stability suite on stiff and extreme
-scenes (:mod:`granular.studies.stability`); :mod:`granular.studies.scenes` holds the
-hand-placed scenes both use.
+"""Four studies of the engine and of the paper's results:
 
-Both write their results as project datasets (:func:`granular.io.datasets.write`, with
+- :mod:`granular.studies.error_vs_runtime`  error against run time of the two integrators
+- :mod:`granular.studies.stability`         the stability suite on stiff and extreme scenes
+- :mod:`granular.studies.sensitivity`       the sensitivity of the paper's table to the
+  inputs the paper leaves open (box, end of settling, sphere radius)
+- :mod:`granular.studies.janssen`           Janssen's columns: walls of their own friction
+- :mod:`granular.studies.scenes`            the hand-placed scenes the studies share
+
+Each writes its results as project datasets (:func:`granular.io.datasets.write`, with
 provenance); every number of their figures and tables is read back from those datasets.
 """
