@@ -1,7 +1,7 @@
 """Compare two results folders file by file, bit for bit: the check that a change of the code's
 shape left the workflow's data as they were.
 
-    python tests/compare_results.py OLD_RESULTS NEW_RESULTS [--timing run_time,cpu_time,...]
+    python tools/compare_results.py OLD_RESULTS NEW_RESULTS [--timing run_time,cpu_time,...]
                                     [--ignore-attrs dataset_id,parents,parameters,...]
 
 For every netCDF file (by its path below the folder) every variable and coordinate must have
