@@ -98,8 +98,8 @@ def vertical_balance(wall_force, weight):
 
     ``lateral_fraction`` = vertical force carried by the four lateral walls over W (by wall
     friction); ``equilibrium_error`` = |R_bottom - R_top + R_lateral - W|/W, the imbalance of
-    all vertical reactions against the weight (for frictionless walls it is the issue's
-    |R_bottom,z - R_top,z - W|/W)."""
+    all vertical reactions against the weight (for frictionless walls it is the simpler
+    |R_bottom,z - R_top,z - W|/W; docs/physics.md, "Stress")."""
     wf = np.asarray(wall_force, float)
     bottom = -wf[..., WALL_LABELS.index("z_min"), 2]
     top = wf[..., WALL_LABELS.index("z_max"), 2]

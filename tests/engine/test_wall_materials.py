@@ -1,9 +1,9 @@
 """Walls of their own material against closed forms (docs/physics.md, "Wall materials").
 
-The effective moduli are computed here from the formulas of the issue and of Hertz's theory,
-``1/E* = (1-nu_i^2)/E_i + (1-nu_j^2)/E_j`` (a rigid wall adds 0), never from the code's own
-coefficients; so are the impact's peak overlap, peak force and contact time, and the slip
-time of a sphere launched sliding on a wall.
+The effective moduli are computed here from the law of two materials written there and
+Hertz's theory, ``1/E* = (1-nu_i^2)/E_i + (1-nu_j^2)/E_j`` (a rigid wall adds 0), never from
+the code's own coefficients; so are the impact's peak overlap, peak force and contact time,
+and the slip time of a sphere launched sliding on a wall.
 """
 
 import logging

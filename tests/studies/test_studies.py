@@ -1,6 +1,7 @@
-"""The numerical studies (issue 5): the analytic cases converge at their observed orders, the
-summary's fits and recommendation, the figure and table drawn from the dataset only, the
-compaction study on a tiny packing, the stability suite's records, and the studies' rules."""
+"""The error-against-run-time study and the stability suite: the analytic cases converge at
+their observed orders, the summary's fits and recommendation, the figure and table drawn
+from the dataset only, the compaction study on a tiny packing, the stability suite's
+records, and the studies' rules."""
 
 import math
 import shutil

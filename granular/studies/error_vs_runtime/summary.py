@@ -37,7 +37,9 @@ contact onset (Hooke, order 2 in e) and the Hertz force h^1.5 is not smooth at h
 angular momentum about the contact point, which fixes v_f, is conserved by both schemes)."""
 
 CRITICAL = ("restitution", "contact_time", "sigma33")
-"""The quantities the recommended time step must keep within TARGET (issue 5)."""
+"""The quantities the recommended time step must keep within TARGET: the Hooke restitution, the
+contact time and the compaction's sigma_33, those ``dt: auto``'s default fractions are chosen
+for (docs/physics.md, "Time step")."""
 
 
 def rows_dataset(rows):
