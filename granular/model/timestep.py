@@ -36,18 +36,16 @@ GEAR5_CORRECTOR = (3.0 / 16.0, 251.0 / 360.0, 1.0, 11.0 / 18.0, 1.0 / 6.0, 1.0 /
 
 COORDINATION = 6
 """Contacts per particle of the packing bound: the isostatic coordination of frictionless
-spheres, about that of the settled packings here (3.3 contacts a particle counted once, i.e.
-6.6 a particle). With 6 the bound sits just above 0.04 of the contact period for the paper's
-damping, where the paper compaction of ``results/studies/error_vs_runtime.md`` is stable; it
-goes unstable at about twice that."""
+spheres. With 6 the bound sits just above 0.04 of the contact period for the paper's damping.
+What the settled packings and the paper's compaction measured: benchmarks/README.md, "Time
+step"."""
 
 DEFAULT_DT_FRACTION = {"gear5": 0.04, "verlet": 0.01}
 """``integrator.dt_fraction`` when the scene leaves it out (null): the study's recommendation
 (``results/studies/error_vs_runtime.md``): the largest tested fraction of the contact period
 that keeps the Hooke restitution, the contact time and the compaction's sigma_33 within 0.5 %
-of the closed form or the converged run, for each scheme (Gear-5 is second-order and
-more accurate at equal dt on the smooth Hooke case; Verlet's restitution error is first
-order in dt)."""
+of the closed form or the converged run, for each scheme. The orders measured:
+benchmarks/README.md, "Time step"."""
 
 
 def default_dt_fraction(scheme):
