@@ -1,7 +1,8 @@
-"""Shared fixtures: hand-made scenes of explicit spheres and a sampler for engine runs. The
-tests mirror the package (tests/engine/ for granular/engine/, ...); the small scenes they
-share are ``scenes.py`` here."""
+"""Shared fixtures: hand-made scenes of explicit spheres, a sampler for engine runs and the
+'granular' logger restored after a test. The tests mirror the package (tests/engine/ for
+granular/engine/, ...); the small scenes they share are ``scenes.py`` here."""
 
+import logging
 import sys
 from pathlib import Path
 
@@ -13,6 +14,20 @@ from granular.model import generate
 from granular.model.scene import Scene
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))     # `import scenes` from every folder
+
+
+@pytest.fixture
+def restore_logger():
+    """The 'granular' logger's handlers and level as they were before the test: the handlers
+    added meanwhile (``cli.main`` adds a file and a terminal handler) removed and closed."""
+    log = logging.getLogger("granular")
+    handlers, level = list(log.handlers), log.level
+    yield
+    for h in list(log.handlers):
+        if h not in handlers:
+            log.removeHandler(h)
+            h.close()
+    log.setLevel(level)
 
 
 @pytest.fixture

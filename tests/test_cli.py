@@ -2,7 +2,6 @@
 scene, exit codes (0 ok, 2 bad scene or input file, 1 failed run), messages that name the key
 or file, progress logging, and the last good state of a failed settle."""
 
-import logging
 import subprocess
 import sys
 from pathlib import Path
@@ -22,17 +21,7 @@ TINY = scenes.tiny(friction=0.0)
 GRANULAR = Path(sys.executable).parent / "granular"
 
 
-@pytest.fixture(autouse=True)
-def restore_logger():
-    """cli.main adds handlers to the 'granular' logger; remove them after each test."""
-    log = logging.getLogger("granular")
-    handlers, level = list(log.handlers), log.level
-    yield
-    for h in list(log.handlers):
-        if h not in handlers:
-            log.removeHandler(h)
-            h.close()
-    log.setLevel(level)
+pytestmark = pytest.mark.usefixtures("restore_logger")   # cli.main adds log handlers
 
 
 def write_scene(path, **overrides):

@@ -10,7 +10,10 @@ import math
 
 import numpy as np
 import pytest
-from granular.studies.error_vs_runtime.closed_forms import hertz_theory  # the closed forms, shared with the study
+
+# the closed forms and the readings of a sampled run are the error-against-run-time study's
+from granular.studies.error_vs_runtime.closed_forms import hertz_theory, sphere_mass
+from granular.studies.error_vs_runtime.measure import contact_times, parabola_peak
 
 SCHEMES = ["gear5", "verlet"]
 R = 0.03                       # m, the paper's smallest radius
@@ -20,12 +23,10 @@ AXIS = np.array([1.0, 2.0, 2.0]) / 3.0   # an oblique line of centres for the pa
 
 
 def kn_coef(material):
-    """(2/3) E/(1 - nu^2) (Pa): Hooke k = kn_coef R_ij, Hertz F = kn_coef sqrt(R_ij) h^1.5."""
+    """(2/3) E/(1 - nu^2) (Pa): Hooke k = kn_coef R_ij, Hertz F = kn_coef sqrt(R_ij) h^1.5.
+    Written out from docs/physics.md, not taken from granular.model.materials: the engine's
+    law is what these tests check."""
     return 2.0 / 3.0 * material.youngs_modulus / (1.0 - material.poisson_ratio ** 2)
-
-
-def sphere_mass(material, radius):
-    return material.density * 4.0 / 3.0 * math.pi * radius ** 3
 
 
 def impact_scene(explicit_scene, target, scheme, contact):
@@ -57,24 +58,6 @@ def normal_probe(target):
         def probe(e):
             return e.time, R - e.particles.pos[0, 2], float(e.particles.vel[0, 2])
     return probe
-
-
-def contact_times(t, h):
-    """Start and end of the (single) contact: zero crossings of h, linearly interpolated."""
-    on = np.flatnonzero(h > 0.0)
-    assert on.size and on[0] > 0 and on[-1] < len(h) - 1, "the contact is not resolved"
-    a, b = on[0], on[-1]
-    t_on = t[a - 1] + (t[a] - t[a - 1]) * (-h[a - 1]) / (h[a] - h[a - 1])
-    t_off = t[b] + (t[b + 1] - t[b]) * h[b] / (h[b] - h[b + 1])
-    return t_on, t_off
-
-
-def peak(h):
-    """Largest value of a sampled smooth curve: the vertex of the parabola through the largest
-    sample and its neighbours."""
-    k = int(np.argmax(h))
-    y0, y1, y2 = h[k - 1], h[k], h[k + 1]
-    return y1 + (y2 - y0) ** 2 / (8.0 * (2.0 * y1 - y0 - y2))
 
 
 # ---------------------------------------------------------------- damped Hooke impacts
@@ -126,7 +109,7 @@ def test_undamped_hertz_impact(explicit_scene, sample_run, scheme, target):
     t_on, t_off = contact_times(t, h)
     assert t_off - t_on == pytest.approx(t_c_287, rel=1e-2)
     assert t_off - t_on == pytest.approx(t_c, rel=1e-3)
-    assert peak(h) == pytest.approx(h_max, rel=5e-4)
+    assert parabola_peak(h) == pytest.approx(h_max, rel=5e-4)
     assert h[-1] < 0.0
     assert vn[-1] == pytest.approx(SPEED, rel=1e-3)
 
@@ -139,7 +122,7 @@ def test_gear5_beats_verlet_on_smooth_hertz_impact(explicit_scene, sample_run):
                                                 dt=2.0e-4)
         h_max, t_c, _ = hertz_theory(sc.material, m_ij, r_ij, SPEED)
         t_on, t_off = contact_times(t, h)
-        err[scheme] = (abs(peak(h) / h_max - 1.0), abs((t_off - t_on) / t_c - 1.0))
+        err[scheme] = (abs(parabola_peak(h) / h_max - 1.0), abs((t_off - t_on) / t_c - 1.0))
     assert err["gear5"][0] < 0.2 * err["verlet"][0]
     assert err["gear5"][1] < 0.2 * err["verlet"][1]
 

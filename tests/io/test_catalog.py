@@ -5,7 +5,6 @@ skipped files, and one-line errors with exit status 2."""
 
 import csv
 import json
-import logging
 import os
 import shutil
 
@@ -45,17 +44,7 @@ def results(made, tmp_path):
     return dst
 
 
-@pytest.fixture(autouse=True)
-def restore_logger():
-    """cli.main adds handlers to the 'granular' logger; remove them after each test."""
-    log = logging.getLogger("granular")
-    handlers, level = list(log.handlers), log.level
-    yield
-    for h in list(log.handlers):
-        if h not in handlers:
-            log.removeHandler(h)
-            h.close()
-    log.setLevel(level)
+pytestmark = pytest.mark.usefixtures("restore_logger")   # cli.main adds log handlers
 
 
 def jsonable(p):

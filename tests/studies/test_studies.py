@@ -23,7 +23,7 @@ from granular.plots import style
 from granular.studies.error_vs_runtime import cases, compaction, measure, report, stages, summary
 from granular.studies.stability import cases as scases
 from granular.studies.stability import report as sreport
-from granular.studies.stability import runs as sruns
+from granular.studies.stability import trial as strial
 from granular.studies.stability import stages as sstages
 from granular.model.timestep import COORDINATION, DEFAULT_DT_FRACTION
 
@@ -254,7 +254,7 @@ def test_glass_settles_with_auto_dt_without_the_guard_firing():
     c = {c.name: c for c in scases.cases(duration=0.05)}["stiffness_glass"]
     assert c.scene.material.youngs_modulus == 7.0e10
     assert c.scene.material.poisson_ratio == 0.22 and c.scene.material.density == 2500.0
-    rec = sruns.run_auto(c)
+    rec = strial.run_auto(c)
     assert rec["auto_stable"] == 1 and rec["auto_message"] == ""
     assert rec["dt_auto"] < 1.5e-6
     assert rec["max_overlap"] < 0.01
@@ -269,7 +269,7 @@ def test_overdamped_packings_settle_with_auto_dt(zeta):
     choice, went unstable for zeta = 5; for zeta = 20 it is even above the true single-contact
     bound, which no longer saturates at zeta = 5)."""
     c = {c.name: c for c in scases.cases(duration=0.5)}[f"overdamped_zeta{zeta}"]
-    rec = sruns.run_auto(c)
+    rec = strial.run_auto(c)
     assert rec["auto_stable"] == 1, rec["auto_message"]
     assert rec["energy_growth"] < 1e-9 and rec["guard_growth"] < 1e-9
     gamma = c.scene.contact.damping_normal
@@ -284,7 +284,7 @@ def test_too_large_dt_is_refused_and_the_forced_run_stopped_cleanly(name, tmp_pa
     check, the guard stops it with time, particle and suggested dt, no output is written and
     the kept last good state is finite."""
     c = {c.name: c for c in scases.cases(duration=0.2)}[name]
-    rec = sruns.run_too_large(c, str(tmp_path))
+    rec = strial.run_too_large(c, str(tmp_path))
     assert rec["refused"] == 1 and rec["names_bound"] == 1
     assert "stability bound" in rec["refusal_message"]
     assert rec["forced_stopped"] == 1 and rec["forced_factor"] == 3.0
@@ -310,7 +310,7 @@ def test_suite_records_and_table(tmp_path):
     on the paper's soft material and is stopped there, with a message that names the material,
     not the time step, as the cause. The table lists every case."""
     chosen = {c.name: c for c in scases.cases(duration=0.05)}
-    records = [sruns.run_case(chosen[n], str(tmp_path))
+    records = [strial.run_case(chosen[n], str(tmp_path))
                for n in ("impact_wall_1mps", "impact_wall_20mps", "undamped")]
     one, fast, undamped = records
     assert one["auto_stable"] == 1

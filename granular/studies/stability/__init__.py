@@ -32,7 +32,7 @@ column loads the bottom.
 :func:`suite_dataset` collects the records over a ``case`` dimension; :func:`markdown`
 writes the table from that dataset only.
 
-Modules: :mod:`.cases` (the scenes), :mod:`.runs` (running a case: dt auto, refused, forced),
+Modules: :mod:`.cases` (the scenes), :mod:`.trial` (running one case: dt auto, refused, forced),
 :mod:`.report` (the records' dataset and the Markdown table), :mod:`.stages` (the workflow's
 file-to-file steps).
 """

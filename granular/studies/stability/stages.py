@@ -6,7 +6,7 @@ from ...io import datasets
 from ...pipeline.params import stage_code
 from .cases import FACTOR, cases, deep_column_case
 from .report import markdown, suite_dataset
-from .runs import run_case
+from .trial import run_case
 
 
 def run_suite(out, duration=0.5, factor=FACTOR, names=None):
