@@ -3,71 +3,51 @@ through others, and the analysis and figure stages never load the engine or numb
 (docs/architecture.md, "Layers and the import rule")."""
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from granular.sources import (Import, imports, imports_top, module_name, module_paths,
+                              package_imports)
+
 PACKAGE = Path(__file__).resolve().parents[1] / "granular"
 
+BASE = {"sources"}
+"""Base layers, below ``model``: modules that import nothing of the package, so every layer may
+import them (``sources``, the import-graph walker)."""
+
 ALLOWED = {
-    "model": set(),
-    "analysis": {"model"},
-    "engine": {"model", "analysis"},
-    "io": {"model", "analysis"},
-    "plots": {"model", "analysis", "io"},
-    "pipeline": {"model", "analysis", "engine", "io", "plots"},
-    "studies": {"model", "analysis", "engine", "io", "plots", "pipeline"},
-    "cli": {"model", "analysis", "engine", "io", "plots", "pipeline", "studies"},
+    "sources": set(),
+    "model": set(BASE),
+    "analysis": {"model"} | BASE,
+    "engine": {"model", "analysis"} | BASE,
+    "io": {"model", "analysis"} | BASE,
+    "plots": {"model", "analysis", "io"} | BASE,
+    "pipeline": {"model", "analysis", "engine", "io", "plots"} | BASE,
+    "studies": {"model", "analysis", "engine", "io", "plots", "pipeline"} | BASE,
+    "cli": {"model", "analysis", "engine", "io", "plots", "pipeline", "studies"} | BASE,
 }
 """Layer -> the layers it may import (its own always, and the top package for its version)."""
 
-NUMBA_FREE = ("analysis", "io", "plots", "model", "pipeline.postprocess", "pipeline.figures",
-              "pipeline.params", "pipeline.plan", "pipeline.registry", "pipeline.resources",
+NUMBA_FREE = ("sources", "analysis", "io", "plots", "model", "pipeline.postprocess",
+              "pipeline.figures", "pipeline.params", "pipeline.plan", "pipeline.registry",
+              "pipeline.resources",
               "pipeline.logs")
 """Modules (or whole layers) that must not reach the engine or numba, however indirectly."""
 
 
-def _module_name(path):
-    rel = path.relative_to(PACKAGE.parent).with_suffix("")
-    parts = list(rel.parts)
-    if parts[-1] == "__init__":
-        parts.pop()
-    return ".".join(parts)
-
-
 def _modules():
-    return {_module_name(p): p for p in PACKAGE.rglob("*.py")}
+    return module_paths(PACKAGE)
 
 
 def _imports(name, path, modules):
     """The package modules ``name`` imports (at any depth of its code), and whether it
     imports numba itself."""
     tree = ast.parse(path.read_text(encoding="utf-8"))
-    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-    found, numba = set(), False
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            for a in node.names:
-                numba |= a.name.split(".")[0] == "numba"
-                if a.name.split(".")[0] == "granular":
-                    found.add(a.name)
-        elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")
-                base = base[:len(base) - (node.level - 1)]
-                target = ".".join(base + ([node.module] if node.module else []))
-            else:
-                target = node.module or ""
-                numba |= target.split(".")[0] == "numba"
-                if target.split(".")[0] != "granular":
-                    continue
-            found.add(target)
-            for a in node.names:               # `from . import x` names modules too
-                if f"{target}.{a.name}" in modules:
-                    found.add(f"{target}.{a.name}")
-    return {m for m in found if m in modules and m != name}, numba
+    return package_imports(name, path, modules, tree), imports_top(path, "numba", tree)
 
 
 @pytest.fixture(scope="module")
@@ -156,3 +136,57 @@ def test_an_analysis_or_figure_job_loads_no_numba():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout
     assert out.strip() == "[]", out
+
+
+def test_the_walker_resolves_relative_imports_and_names_submodules(tmp_path):
+    """granular.sources, on a package of its own: ``from .. import x`` in a package's
+    ``__init__`` and in a module, aliases, imports inside functions, and
+    ``import a.b`` binding ``a``."""
+    pkg = tmp_path / "pkg"
+    (pkg / "sub").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "top.py").write_text("")
+    (pkg / "sub" / "__init__.py").write_text("from . import leaf\nfrom .. import top as t\n")
+    (pkg / "sub" / "leaf.py").write_text(
+        "import numba.core\nimport pkg.top\n"
+        "def f():\n    from ..top import g\n    from .leaf import h\n")
+    modules = module_paths(pkg)
+    assert set(modules) == {"pkg", "pkg.top", "pkg.sub", "pkg.sub.leaf"}
+    init, leaf = modules["pkg.sub"], modules["pkg.sub.leaf"]
+    assert imports("pkg.sub", init) == [Import("pkg.sub", "leaf", "leaf"),
+                                        Import("pkg", "top", "t")]
+    assert imports("pkg.sub.leaf", leaf) == [Import("numba.core", None, "numba"),
+                                             Import("pkg.top", None, "pkg"),
+                                             Import("pkg.top", "g", "g"),
+                                             Import("pkg.sub.leaf", "h", "h")]
+    assert package_imports("pkg.sub", init, modules) == {"pkg", "pkg.top", "pkg.sub.leaf"}
+    assert package_imports("pkg.sub.leaf", leaf, modules) == {"pkg.top"}
+    assert imports_top(leaf, "numba") and not imports_top(init, "numba")
+
+
+def _named(doc, package, name):
+    """Whether the docstring ``doc`` of the package ``package`` (dotted) names its module or
+    subpackage ``name``: by its dotted name, whole (``granular.model.scene``) or relative in
+    :mod: (```.scene```), or by its file name (``scene.py``; a subpackage ``scene/``)."""
+    patterns = (rf"(?<![\w.]){re.escape(f'{package}.{name}')}(?![\w])", rf"`\.{name}`",
+                rf"(?<![\w.]){name}\.py(?![\w])", rf"(?<![\w.]){name}/")
+    return any(re.search(p, doc) for p in patterns)
+
+
+def _packages():
+    return sorted(p.parent for p in PACKAGE.rglob("__init__.py"))
+
+
+@pytest.mark.parametrize("folder", _packages(), ids=lambda p: ".".join(p.relative_to(
+    PACKAGE.parent).parts))
+def test_every_package_docstring_names_its_modules(folder):
+    """A package's ``__init__.py`` docstring names each of its modules and subpackages, so
+    that it stays a true map of the package. Named means: by the dotted name, whole
+    (``granular.model.scene``) or relative as :mod: writes it (```.scene```), or by the
+    file name (``scene.py``; a subpackage ``scene/``); see :func:`_named`."""
+    package = module_name(folder / "__init__.py", PACKAGE)
+    doc = ast.get_docstring(ast.parse((folder / "__init__.py").read_text(encoding="utf-8")))
+    members = sorted([p.stem for p in folder.glob("*.py") if p.name != "__init__.py"]
+                     + [d.name for d in folder.iterdir() if (d / "__init__.py").is_file()])
+    missing = [m for m in members if not _named(doc or "", package, m)]
+    assert not missing, f"{package}'s docstring does not name {missing}"
