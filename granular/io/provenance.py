@@ -12,7 +12,11 @@ spheres, field, tables and the figures drawn from them, but not that of settling
 never calls it); a change to one figure's function changes that figure's fingerprint only.
 Each definition is hashed by its syntax tree with docstrings left out: comments,
 docstrings and formatting change no fingerprint. Names from outside the package (numpy,
-numba, xarray) are not followed: their versions are the environment's.
+numba, xarray) are not followed: their versions are the environment's. Nor are the
+definitions of a module that declares ``FINGERPRINTED = False``: the stage registry
+(:mod:`granular.pipeline.registry`) is a table of every stage, so following it would tie each
+stage's fingerprint to all the others' entries; what a stage takes from it, its entry points
+and the scene sections of its parameters, is in the fingerprint and in the parameters anyway.
 
 A fingerprint is 16 hex digits. :func:`commit` is the checkout's commit (``+dirty`` when
 tracked files differ from it), or None when the package does not run from a git checkout.
@@ -56,6 +60,7 @@ class _Module:
         self.defs = {}
         self.imports = {}
         self.hashes = {}         # name -> digest of its definitions (filled when first asked)
+        self.fingerprinted = True
         for node in tree.body:
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
                 self.defs.setdefault(node.name, []).append(node)
@@ -65,6 +70,9 @@ class _Module:
                     for n in ast.walk(t):
                         if isinstance(n, ast.Name):
                             self.defs.setdefault(n.id, []).append(node)
+                if (any(isinstance(t, ast.Name) and t.id == "FINGERPRINTED" for t in targets)
+                        and isinstance(node.value, ast.Constant) and node.value.value is False):
+                    self.fingerprinted = False
         for i in imports(name, path, tree):      # imports anywhere, functions' own included
             if i.module.split(".")[0] != PACKAGE.name:
                 continue
@@ -151,10 +159,11 @@ def units(*entries, root=PACKAGE):
             continue
         seen.add(unit)
         module = modules.get(unit[0])
-        if module is None or unit[1] not in module.defs:
+        if module is None or unit[1] not in module.defs or not module.fingerprinted:
             continue                         # a re-exported or dynamic name: nothing to hash
         todo.extend(_references(module.defs[unit[1]], module, modules) - seen)
-    return sorted(u for u in seen if u[0] in modules and u[1] in modules[u[0]].defs)
+    return sorted(u for u in seen if u[0] in modules and u[1] in modules[u[0]].defs
+                  and modules[u[0]].fingerprinted)
 
 
 def fingerprint(*entries, root=PACKAGE):

@@ -22,6 +22,10 @@ Paths are templates below the run's results folder, with the wildcards of the st
 
 from dataclasses import dataclass, field
 
+FINGERPRINTED = False
+"""No stage's code fingerprint follows this table (:mod:`granular.io.provenance`): an edit to
+one stage's entry here changes no other stage's datasets."""
+
 
 @dataclass(frozen=True)
 class Stage:

@@ -97,6 +97,19 @@ def test_a_change_to_the_contact_law_changes_the_simulation_stages(package):
     assert not changed(before, fingerprints(package)) & {"spheres", "field", "sweep-summary"}
 
 
+def test_an_edit_to_the_stage_registry_changes_no_fingerprint_but_the_marker_matters(package):
+    """The registry lists every stage: editing one stage's row there (the sections of its
+    parameters, which the parameters record) changes no stage's code; without its
+    FINGERPRINTED = False every stage would follow the whole table."""
+    before = fingerprints(package)
+    registry = package / "pipeline" / "registry.py"
+    edit(registry, '("gravity", "integrator", "settle", "guard"), reads=("initial",)',
+         '("gravity", "integrator", "settle", "guard", "compact"), reads=("initial",)')
+    assert fingerprints(package) == before
+    edit(registry, "FINGERPRINTED = False", "FINGERPRINTED = True")
+    assert changed(before, fingerprints(package)) >= {"settle", "compact", "spheres"}
+
+
 def test_commit_of_a_checkout_and_of_no_checkout(package, tmp_path):
     """The commit, +dirty once a tracked file changes; None outside a git checkout."""
     provenance.commit.cache_clear()
