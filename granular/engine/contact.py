@@ -633,3 +633,60 @@ def forces_blocks(p, nl, w, law, hist_dt, update_history, blocks):
             best = worst[b]
             best_p = worst_p[b]
     return best, best_p
+
+
+# -- the law's energy ---------------------------------------------------------------------
+
+@njit(cache=True, fastmath=FMA, inline="always")
+def _normal_energy(kn, hertz, r_ij, h):
+    """Energy (J) of the normal spring at overlap ``h``: (2/5) or (1/2) kn R^(2-a) h^(1+a)."""
+    if hertz:
+        return 0.4 * kn * np.sqrt(r_ij * h) * h * h
+    return 0.5 * kn * r_ij * h * h
+
+
+@njit(cache=True, fastmath=FMA, inline="always")
+def _tangential_energy(kt, r_ij, h, x0, x1, x2):
+    """Energy (J) of the tangential spring k_t = kt sqrt(R h) stretched by xi."""
+    return 0.5 * kt * np.sqrt(r_ij * h) * (x0 ** 2 + x1 ** 2 + x2 ** 2)
+
+
+@njit(cache=True, fastmath=FMA, error_model="numpy")
+def elastic_energy(p, nl, w, law):
+    """Elastic energy (J) stored in the contacts of the current state, for the energy guard
+    (:mod:`granular.engine.guard`).
+
+    Normal: the work of ``F_n^e`` from contact onset, ``kn R_ij^(2-alpha) h^(alpha+1)/
+    (alpha+1)``; tangential (frictional scenes): ``k_t |xi|^2/2`` with ``k_t = kt sqrt(R_ij h)``
+    at the current overlap (exact for a fixed overlap; the spring's stiffness follows h, so
+    this part is an estimate). The contacts, overlaps and reduced radii are the force
+    kernels' own (:func:`_pair_gap`, :func:`_pair_normal`, :func:`_reduced`,
+    :func:`_wall_gap`; the normals and reduced masses they also give are not used).
+    """
+    pos, radius, mass, start, nbr, xi_pair = p.pos, p.radius, p.mass, nl.start, nl.j, nl.xi
+    normal, offset, xi_wall, w_law = w.normal, w.offset, w.xi, w.law
+    kn, kt, hertz, frictional = law.kn, law.kt, law.hertz, law.frictional
+    e = 0.0
+    for i in range(pos.shape[0]):
+        ri = radius[i]
+        pix, piy, piz = pos[i, 0], pos[i, 1], pos[i, 2]
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            dx, dy, dz, rj, rsum, d2 = _pair_gap(pix, piy, piz, ri, pos, radius, j)
+            if d2 >= rsum * rsum:
+                continue
+            h = _pair_normal(dx, dy, dz, d2, rsum)[0]
+            r_ij = _reduced(ri, rj, rsum, mass[i], mass[j])[0]
+            e += _normal_energy(kn, hertz, r_ij, h)
+            if frictional:   # (a frictionless run has no history to index)
+                e += _tangential_energy(kt, r_ij, h, xi_pair[k, 0], xi_pair[k, 1],
+                                        xi_pair[k, 2])
+        for k in range(offset.shape[0]):
+            h = ri - _wall_gap(pix, piy, piz, normal, offset, k)[3]
+            if h <= 0.0:
+                continue
+            e += _normal_energy(w_law[k, WALL_KN], hertz, ri, h)
+            if frictional:
+                e += _tangential_energy(w_law[k, WALL_KT], ri, h, xi_wall[i, k, 0],
+                                        xi_wall[i, k, 1], xi_wall[i, k, 2])
+    return e

@@ -23,8 +23,8 @@ from ..model.generate import explicit_particles
 from ..model.scene import WALL_LABELS, Scene, defaults, wall_normal, wall_sign
 from ..model.timestep import auto_dt, choose_dt, time_scales
 from . import allocator, cache, neighbours, parallel, state
-from .contact import count_contacts, forces
-from .integrate import SCHEMES, advance, elastic_energy, kinetic_energy, rebuild_list
+from .contact import count_contacts, elastic_energy, forces
+from .integrate import SCHEMES, advance, kinetic_energy
 from .status import Status
 
 log = logging.getLogger("granular")
@@ -218,12 +218,12 @@ class Engine:
             self._mask_walls()
 
     def _rebuild(self):
-        skin = neighbours.adaptive_skin(self.particles.vel, self.dt, self.stepping.skin_min,
-                                        self.stepping.skin_max)
-        self.neighbours = rebuild_list(self.particles, self.neighbours, skin, self.frictional,
-                                       self.stepping.threads)
+        """A new list and wall mask at the current state
+        (:func:`granular.engine.neighbours.rebuild_list`)."""
+        self.walls.ref[:] = self.walls.offset    # the mask is made for the walls as they are
+        self.neighbours = neighbours.rebuild_list(self.stepping, self.frictional, self.particles,
+                                                  self.neighbours, self.walls)
         self.n_rebuilds += 1
-        self._mask_walls()
 
     def _mask_walls(self):
         """The walls each particle may touch while the list holds, from the list's reference
@@ -352,7 +352,7 @@ class Engine:
     def energies(self):
         """Energies (J) of the current state: ``kinetic`` (translation + rotation),
         ``elastic`` (stored in the contact springs,
-        :func:`granular.engine.integrate.elastic_energy`), ``potential`` (gravitational,
+        :func:`granular.engine.contact.elastic_energy`), ``potential`` (gravitational,
         ``-sum m g . x``), ``wall_work`` (done on the particles by the moving walls since the
         stage start) and ``balance`` = kinetic + elastic + potential - wall_work, which no
         source can raise: only damping, friction and the integration error change it."""

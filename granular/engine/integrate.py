@@ -24,11 +24,9 @@ import numpy as np
 from numba import njit, prange
 
 from ..model.timestep import GEAR5_CORRECTOR
-from .contact import FMA, far_capacity, forces, forces_blocks
-from .neighbours import (adaptive_skin, build, build_blocks, carry_history,
-                         carry_history_blocks, past_half_skin, wall_mask, walls_moved)
-from .parallel import Blocks, row_blocks
-from .state import WALL_KN, WALL_KT, Neighbours, Records
+from .contact import FMA, forces, forces_blocks
+from .neighbours import make_blocks, moved_half_skin, needs_rebuild, rebuild_list, walls_moved
+from .state import Records
 from .status import Status
 
 GEAR5, VERLET = 0, 1
@@ -156,23 +154,6 @@ def _kick_with(v, a, force, inv_mass, gravity, dt):
 
 
 @njit(cache=True, fastmath=FMA)
-def _energy_and_rebuild(e, pos, vel, omega, mass, inertia, nl_ref, dt, skin):
-    """``e`` plus twice the kinetic energy, summed on in particle order as :func:`_energy`
-    does, and whether a particle may pass half the skin within the
-    next step (:func:`granular.engine.neighbours.needs_rebuild`), in one pass."""
-    half = 0.5 * skin
-    rebuild = False
-    for i in range(vel.shape[0]):
-        e += mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
-        e += inertia[i] * (omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2)
-        if not rebuild:
-            rebuild = past_half_skin(pos[i, 0] - nl_ref[i, 0], pos[i, 1] - nl_ref[i, 1],
-                                     pos[i, 2] - nl_ref[i, 2], vel[i, 0], vel[i, 1],
-                                     vel[i, 2], dt, half)
-    return e, rebuild
-
-
-@njit(cache=True, fastmath=FMA)
 def _energy(e, vel, omega, mass, inertia):
     """``e`` plus twice the kinetic energy (J), summed on in particle order (the sum
     :func:`kinetic_energy` halves)."""
@@ -180,19 +161,6 @@ def _energy(e, vel, omega, mass, inertia):
         e += mass[i] * (vel[i, 0] ** 2 + vel[i, 1] ** 2 + vel[i, 2] ** 2)
         e += inertia[i] * (omega[i, 0] ** 2 + omega[i, 1] ** 2 + omega[i, 2] ** 2)
     return e
-
-
-@njit(cache=True, fastmath=FMA)
-def _moved_past(pos, nl_ref, half):
-    """Whether a particle is ``half`` (m) or more from where the list was built."""
-    lim = half * half * (1.0 - 1e-9)     # a margin far above rounding: never late
-    for i in range(pos.shape[0]):
-        dx = pos[i, 0] - nl_ref[i, 0]
-        dy = pos[i, 1] - nl_ref[i, 1]
-        dz = pos[i, 2] - nl_ref[i, 2]
-        if dx * dx + dy * dy + dz * dz >= lim:
-            return True
-    return False
 
 
 CHUNK = 256
@@ -209,8 +177,9 @@ def _finish_rows(i0, i1, cfg, frictional, predict, p, nl):
     the kinetic energy; then, with ``predict``, already the first half of the next step
     (:func:`_predict_rows`) and the rebuild test on those predicted positions (the list
     must hold at the next force evaluation: a particle half the skin from where the list
-    was built); else the rebuild test of the corrected state with its look-ahead
-    (:func:`granular.engine.neighbours.needs_rebuild`). Returns ``(e, rebuild)``, ``e`` twice
+    was built, :func:`granular.engine.neighbours.moved_half_skin`); else the rebuild test of
+    the corrected state with its look-ahead (:func:`granular.engine.neighbours.needs_rebuild`).
+    Returns ``(e, rebuild)``, ``e`` twice
     their kinetic energy (J), summed in particle order."""
     # (the groups' fields bound once: see granular.engine.contact.frictional_rows)
     dt, gravity = cfg.dt, cfg.gravity
@@ -252,11 +221,10 @@ def _finish_rows(i0, i1, cfg, frictional, predict, p, nl):
             e = _energy(e, vel[r], omega[r], mass[r], inertia[r])
             _predict_rows(c0, c1, cfg, frictional, p)
             if not rebuild:
-                rebuild = _moved_past(pos[r], nl_ref[r], half)
+                rebuild = moved_half_skin(pos[r], nl_ref[r], half)
         else:
-            e, moved = _energy_and_rebuild(e, pos[r], vel[r], omega[r], mass[r], inertia[r],
-                                           nl_ref[r], dt, skin)
-            rebuild = rebuild or moved
+            e = _energy(e, vel[r], omega[r], mass[r], inertia[r])
+            rebuild = rebuild or needs_rebuild(pos[r], nl_ref[r], vel[r], dt, skin)
     return e, rebuild
 
 
@@ -287,97 +255,9 @@ def _finish_blocks(blocks, cfg, frictional, predict, p, nl):
 
 
 @njit(cache=True, fastmath=FMA)
-def make_blocks(nl, n_walls, n_threads):
-    """The :class:`granular.engine.parallel.Blocks` of a list on ``n_threads`` threads: one
-    block of rows per thread, balanced by their pairs and fixed by the list and the count
-    (deterministic), with room for each block's far reactions (none on one thread)."""
-    rows = row_blocks(nl.start, n_walls, n_threads)
-    far = far_capacity(nl, rows) if n_threads > 1 else 0
-    return Blocks(rows, np.empty((n_threads, far), dtype=np.int64),
-                  np.empty((n_threads, far, 6)), np.empty(n_threads, dtype=np.int64),
-                  np.empty((n_threads, n_walls, 3)), np.empty(n_threads),
-                  np.empty(n_threads, dtype=np.int64), np.empty(n_threads),
-                  np.empty(n_threads, dtype=np.bool_))
-
-
-@njit(cache=True, fastmath=FMA)
-def rebuild_list(p, nl, skin, frictional, n_threads=1):
-    """A new Verlet list of skin ``skin`` (m) at ``p.pos`` with the tangential history carried
-    over: a new :class:`granular.engine.state.Neighbours` whose reference positions are
-    ``nl.ref`` set to ``p.pos`` in place (a new array would be one more while the old list
-    is still held). ``n_threads`` above 1 searches the rows and carries the history in that
-    many blocks in parallel: the same list and history."""
-    xi = nl.xi
-    if n_threads > 1:
-        start, nbr = build_blocks(p.pos, p.radius, skin, nl.start, n_threads)
-        if frictional:
-            xi = carry_history_blocks(nl.start, nl.j, nl.xi, start, nbr, n_threads)
-    else:
-        start, nbr = build(p.pos, p.radius, skin, nl.j.shape[0] + nl.j.shape[0] // 8 + 64)
-        if frictional:
-            xi = carry_history(nl.start, nl.j, nl.xi, start, nbr)
-    nl.ref[:] = p.pos
-    return Neighbours(start, nbr, xi, nl.ref, skin)
-
-
-@njit(cache=True, fastmath=FMA)
 def kinetic_energy(p):
     """Translational plus rotational kinetic energy (J) of the particles."""
     return 0.5 * _energy(0.0, p.vel, p.omega, p.mass, p.inertia)
-
-
-@njit(cache=True, fastmath=FMA, inline="always")
-def _normal_energy(kn, hertz, r_ij, h):
-    """Energy (J) of the normal spring at overlap ``h``: (2/5) or (1/2) kn R^(2-a) h^(1+a)."""
-    if hertz:
-        return 0.4 * kn * np.sqrt(r_ij * h) * h * h
-    return 0.5 * kn * r_ij * h * h
-
-
-@njit(cache=True, fastmath=FMA, inline="always")
-def _tangential_energy(kt, r_ij, h, x0, x1, x2):
-    """Energy (J) of the tangential spring k_t = kt sqrt(R h) stretched by xi."""
-    return 0.5 * kt * np.sqrt(r_ij * h) * (x0 ** 2 + x1 ** 2 + x2 ** 2)
-
-
-@njit(cache=True, fastmath=FMA)
-def elastic_energy(p, nl, w, law):
-    """Elastic energy (J) stored in the contacts of the current state, for the energy guard.
-
-    Normal: the work of ``F_n^e`` from contact onset, ``kn R_ij^(2-alpha) h^(alpha+1)/
-    (alpha+1)``; tangential (frictional scenes): ``k_t |xi|^2/2`` with ``k_t = kt sqrt(R_ij h)``
-    at the current overlap (exact for a fixed overlap; the spring's stiffness follows h, so
-    this part is an estimate). Walls as in :mod:`granular.engine.contact`.
-    """
-    pos, radius, start, nbr, xi_pair = p.pos, p.radius, nl.start, nl.j, nl.xi
-    normal, offset, xi_wall, w_law = w.normal, w.offset, w.xi, w.law
-    kn, kt, hertz, frictional = law.kn, law.kt, law.hertz, law.frictional
-    e = 0.0
-    for i in range(pos.shape[0]):
-        ri = radius[i]
-        for k in range(start[i], start[i + 1]):
-            j = nbr[k]
-            rsum = ri + radius[j]
-            d2 = ((pos[i, 0] - pos[j, 0]) ** 2 + (pos[i, 1] - pos[j, 1]) ** 2
-                  + (pos[i, 2] - pos[j, 2]) ** 2)
-            if d2 >= rsum * rsum:
-                continue
-            h = rsum - np.sqrt(d2)
-            r_ij = ri * radius[j] / rsum
-            e += _normal_energy(kn, hertz, r_ij, h)
-            if frictional:   # (a frictionless run has no history to index)
-                e += _tangential_energy(kt, r_ij, h, xi_pair[k, 0], xi_pair[k, 1],
-                                        xi_pair[k, 2])
-        for k in range(offset.shape[0]):
-            h = ri - (pos[i, 0] * normal[k, 0] + pos[i, 1] * normal[k, 1]
-                      + pos[i, 2] * normal[k, 2] - offset[k])
-            if h <= 0.0:
-                continue
-            e += _normal_energy(w_law[k, WALL_KN], hertz, ri, h)
-            if frictional:
-                e += _tangential_energy(w_law[k, WALL_KT], ri, h, xi_wall[i, k, 0],
-                                        xi_wall[i, k, 1], xi_wall[i, k, 2])
-    return e
 
 
 @njit(cache=True, fastmath=FMA)
@@ -401,7 +281,8 @@ def advance(n_steps, step0, cfg, law, p, nl, w):
     a particle has moved half the skin from where it was built (at the predicted positions
     of the next force evaluation, or, after the last step, the look-ahead test of the
     corrected state), or a wall half the skin from ``w.ref``, where it stood when the wall
-    mask was made (:func:`granular.engine.neighbours.wall_mask`; both are updated in place):
+    mask was made (:func:`granular.engine.neighbours.wall_mask`; both are made again in
+    place, :func:`granular.engine.neighbours.rebuild_list`):
     the returned list replaces the engine's, ``rebuilds`` counts them. The call returns one
     step after a rebuild (fewer steps done than asked, status DONE), so that the caller
     drops the old list and history: the arrays it passed in stay alive until it returns, and
@@ -470,11 +351,9 @@ def advance(n_steps, step0, cfg, law, p, nl, w):
         if not rebuild and n_walls > 0:
             rebuild = walls_moved(w, t_after, nl.skin)
         if rebuild:
-            skin = adaptive_skin(p.vel, dt, cfg.skin_min, cfg.skin_max)
-            nl = rebuild_list(p, nl, skin, frictional, cfg.threads)
-            for kw in range(n_walls):
+            for kw in range(n_walls):     # the mask is made for the walls of the next step
                 w_ref[kw] = offset0[kw] + speed[kw] * t_after
-            wall_mask(w, nl, p.radius)
+            nl = rebuild_list(cfg, frictional, p, nl, w)
             rebuilds += 1
             last = min(last, k + 2)
             blocks = make_blocks(nl, n_walls, cfg.threads)

@@ -26,7 +26,9 @@ import numpy as np
 from numba import njit, prange
 
 from .cache import lock_numba_cache
+from .contact import FMA, far_capacity
 from .parallel import row_blocks
+from .state import Blocks, Neighbours
 
 lock_numba_cache()   # saves to numba's cache one process at a time (granular.engine.cache)
 
@@ -392,6 +394,21 @@ def adaptive_skin(vel, dt, skin_min, skin_max):
     return min(wide, skin_max)
 
 
+@njit(cache=True, fastmath=FMA)
+def moved_half_skin(pos, ref, half):
+    """True when some particle is ``half`` (m) or more from where the list was built
+    (``ref``): the rebuild test of positions already predicted for the next force
+    evaluation, so without :func:`needs_rebuild`'s look-ahead."""
+    lim = half * half * (1.0 - 1e-9)     # a margin far above rounding: never late
+    for i in range(pos.shape[0]):
+        dx = pos[i, 0] - ref[i, 0]
+        dy = pos[i, 1] - ref[i, 1]
+        dz = pos[i, 2] - ref[i, 2]
+        if dx * dx + dy * dy + dz * dz >= lim:
+            return True
+    return False
+
+
 @njit(cache=True)
 def needs_rebuild(pos, ref, vel, dt, skin):
     """True when some particle may pass ``skin/2`` from its position at the last build
@@ -421,3 +438,46 @@ def past_half_skin(dx, dy, dz, vx, vy, vz, dt, half):
         return False
     lim = half - 2.0 * dt * np.sqrt(v2)
     return lim <= 0.0 or d2 > lim * lim
+
+
+# -- the rebuild ---------------------------------------------------------------------------
+
+@njit(cache=True, fastmath=FMA)
+def rebuild_list(cfg, frictional, p, nl, w):
+    """A new Verlet list at ``p.pos``, its skin (m) :func:`adaptive_skin` of the velocities
+    between ``cfg.skin_min`` and ``cfg.skin_max``, with the tangential history carried over
+    when ``frictional`` and the wall mask made for the walls at ``w.ref`` (the caller sets
+    those offsets: where the walls stand at the next force evaluation). Returns a new
+    :class:`granular.engine.state.Neighbours` whose reference positions are ``nl.ref`` set to
+    ``p.pos`` in place (a new array would be one more while the old list is still held).
+    ``cfg.threads`` above 1 searches the rows and carries the history in that many blocks in
+    parallel: the same list and history."""
+    skin = adaptive_skin(p.vel, cfg.dt, cfg.skin_min, cfg.skin_max)
+    n_threads = cfg.threads
+    xi = nl.xi
+    if n_threads > 1:
+        start, nbr = build_blocks(p.pos, p.radius, skin, nl.start, n_threads)
+        if frictional:
+            xi = carry_history_blocks(nl.start, nl.j, nl.xi, start, nbr, n_threads)
+    else:
+        start, nbr = build(p.pos, p.radius, skin, nl.j.shape[0] + nl.j.shape[0] // 8 + 64)
+        if frictional:
+            xi = carry_history(nl.start, nl.j, nl.xi, start, nbr)
+    nl.ref[:] = p.pos
+    nl = Neighbours(start, nbr, xi, nl.ref, skin)
+    wall_mask(w, nl, p.radius)
+    return nl
+
+
+@njit(cache=True, fastmath=FMA)
+def make_blocks(nl, n_walls, n_threads):
+    """The :class:`granular.engine.state.Blocks` of a list on ``n_threads`` threads: one
+    block of rows per thread, balanced by their pairs and fixed by the list and the count
+    (deterministic), with room for each block's far reactions (none on one thread)."""
+    rows = row_blocks(nl.start, n_walls, n_threads)
+    far = far_capacity(nl, rows) if n_threads > 1 else 0
+    return Blocks(rows, np.empty((n_threads, far), dtype=np.int64),
+                  np.empty((n_threads, far, 6)), np.empty(n_threads, dtype=np.int64),
+                  np.empty((n_threads, n_walls, 3)), np.empty(n_threads),
+                  np.empty(n_threads, dtype=np.int64), np.empty(n_threads),
+                  np.empty(n_threads, dtype=np.bool_))

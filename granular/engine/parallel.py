@@ -31,8 +31,6 @@ of cores unless ``NUMBA_NUM_THREADS`` says otherwise) and queues any further blo
 
 import logging
 import os
-from typing import NamedTuple
-
 import numpy as np
 from numba import njit
 
@@ -108,24 +106,6 @@ def threads():
         if numba.get_num_threads() != run:
             numba.set_num_threads(run)
     return n
-
-
-class Blocks(NamedTuple):
-    """The fixed blocks of a parallel step and each block's scratch (B blocks):
-    ``rows`` (B+1,) the boundaries of the row (and particle) blocks; ``far_j`` (B, F) and
-    ``far_f`` (B, F, 6) the reactions (force and torque) on particles past a block, ``n_far``
-    (B,) how many; ``wall`` (B, W, 3) each block's wall forces (N); ``worst`` (B,),
-    ``worst_p`` (B,) its largest overlap ratio and particle; ``energy`` (B,) twice its
-    kinetic energy (J) and ``rebuild`` (B,) whether it asks for a list rebuild."""
-    rows: np.ndarray
-    far_j: np.ndarray
-    far_f: np.ndarray
-    n_far: np.ndarray
-    wall: np.ndarray
-    worst: np.ndarray
-    worst_p: np.ndarray
-    energy: np.ndarray
-    rebuild: np.ndarray
 
 
 @njit(cache=True)

@@ -19,6 +19,9 @@ place; a group whose arrays are replaced (a rebuilt neighbour list) is a new tup
 - :class:`Law`: the contact law's constants (paper Eq. 5).
 - :class:`Stepping`: the integrator's constants.
 - :class:`Records`: the contacts of one evaluation, as the datasets store them.
+- :class:`Blocks`: the fixed row blocks of a parallel step and each block's scratch
+  (:mod:`granular.engine.parallel` cuts them, :func:`granular.engine.neighbours.make_blocks`
+  makes them for a list).
 """
 
 from typing import NamedTuple
@@ -111,6 +114,24 @@ class Records(NamedTuple):
     force: np.ndarray        # (C, 3)
     point: np.ndarray        # (C, 3)
     xi: np.ndarray           # (C, 3)
+
+
+class Blocks(NamedTuple):
+    """The fixed blocks of a parallel step and each block's scratch (B blocks):
+    ``rows`` (B+1,) the boundaries of the row (and particle) blocks; ``far_j`` (B, F) and
+    ``far_f`` (B, F, 6) the reactions (force and torque) on particles past a block, ``n_far``
+    (B,) how many; ``wall`` (B, W, 3) each block's wall forces (N); ``worst`` (B,),
+    ``worst_p`` (B,) its largest overlap ratio and particle; ``energy`` (B,) twice its
+    kinetic energy (J) and ``rebuild`` (B,) whether it asks for a list rebuild."""
+    rows: np.ndarray
+    far_j: np.ndarray
+    far_f: np.ndarray
+    n_far: np.ndarray
+    wall: np.ndarray
+    worst: np.ndarray
+    worst_p: np.ndarray
+    energy: np.ndarray
+    rebuild: np.ndarray
 
 
 def particles(position, velocity, angular_velocity, radius, mass):

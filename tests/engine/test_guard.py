@@ -8,7 +8,7 @@ import pytest
 
 from granular.engine import runs
 from granular.engine.engine import Engine, InstabilityError, SimulationError, WallSet
-from granular.engine.integrate import elastic_energy
+from granular.engine.contact import elastic_energy
 from granular.engine.status import Status
 from granular.io import datasets
 from granular.model import generate

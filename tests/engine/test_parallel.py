@@ -5,7 +5,7 @@ import numba
 import numpy as np
 import pytest
 
-from granular.engine import contact, integrate, neighbours, parallel, state
+from granular.engine import contact, neighbours, parallel, state
 from granular.engine.engine import Engine
 from granular.pipeline import simulation
 from scenes import packing
@@ -63,7 +63,7 @@ def test_block_forces_equal_the_serial_ones(n_blocks, friction):
     _, worst1, p1 = contact.forces(serial, nl1, w1, eng.law, eng.dt, True, state.records(0))
     assert worst1 > 0.05 and (np.abs(serial.force) > 0).sum() > n   # a packing full of contacts
 
-    blocks = integrate.make_blocks(eng.neighbours, nw, n_blocks)
+    blocks = neighbours.make_blocks(eng.neighbours, nw, n_blocks)
     assert blocks.far_j.shape[1] > 0                      # blocks do share pairs
     # stale values must not leak in: every output and scratch array starts as NaN
     blocks = blocks._replace(wall=np.full_like(blocks.wall, np.nan),
