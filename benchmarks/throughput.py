@@ -15,7 +15,8 @@ import time
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
-from granular.engine.engine import Engine, WallSet  # noqa: E402
+from granular.engine.engine import Engine  # noqa: E402
+from granular.engine.walls import WallSet  # noqa: E402
 from granular.model.scene import Scene  # noqa: E402
 from paper_state import settled_state  # noqa: E402
 from record import Record  # noqa: E402

@@ -44,9 +44,7 @@ def _run(args):
     """``granular run``: the scene checked first; exit status 1 when the guard or settling's
     time limit stops the run."""
     scene = Scene.from_yaml(args.scene)
-    from .engine.engine import (
-        SimulationError,  # the engine (numba) for this command only
-    )
+    from .engine.status import SimulationError  # the engine for this command only
     from .pipeline import simulation as stages
     try:
         _stage(stages, scene, args)

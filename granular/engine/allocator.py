@@ -9,6 +9,7 @@ resident set then grows well past what the engine holds at its largest moment
 (benchmarks/README.md, "Allocator"). A fixed threshold of :data:`MMAP_THRESHOLD` keeps every
 array above it in its own mapping, so the resident set follows what the engine holds. The
 cost is the first touch of the fresh pages of each new list (about a page fault per 4 KiB).
+The engine sets it at set-up (:class:`granular.engine.engine.Engine`).
 """
 
 import ctypes

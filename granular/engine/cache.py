@@ -27,6 +27,10 @@ the first step). :func:`lock_numba_cache` makes every save and load of a cache u
 chosen folder hold a lock on a file there (``fcntl.flock``: exclusive to save, shared to
 load), so saves happen one at a time and a load never sees an index entry whose data is not
 yet written.
+
+The warm-up that :func:`compile_once` runs for the engine is
+:func:`granular.engine.engine._warm_up`: it builds an engine, so it lives beside the engine
+(every kernel module imports this one, which therefore imports none of them).
 """
 
 import ast

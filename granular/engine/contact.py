@@ -40,6 +40,11 @@ own particles and listing the reactions on the others, which are then added in b
 up to the order of summation). From :data:`granular.engine.prefetch.MIN_PARTICLES` particles
 on, each row also prefetches the state of a partner a few rows ahead
 (:mod:`granular.engine.prefetch`; no value changes).
+
+:func:`elastic_energy`, the energy stored in the law's springs, is the energy guard's
+(:mod:`granular.engine.guard`) and takes the contacts as the force kernels do, with their
+helpers. The rows are those of the list of :mod:`granular.engine.neighbours`; the loop that
+calls the kernels every step is :func:`granular.engine.integrate.advance`.
 """
 
 import numpy as np
@@ -303,8 +308,9 @@ def frictional_rows(i0, i1, p, nl, w, law, hist_dt, update_history, wall_force, 
     normal relative velocity is the centres' alone, as the spin's part is tangent; and the
     history's rescale after its projection is a series where that is exact to rounding
     (:data:`SERIES_MAX`). The pass is bound by the latency of its square roots and
-    divisions, and the rescale's root and division had waited on the normal's
-    (benchmarks/README.md, "Where the frictional step goes"). The rest is the law's own
+    divisions, and the rescale's root and division wait on the normal's (they need the
+    normal, which needs its own root and division), so the series, which needs neither,
+    shortens that chain (benchmarks/README.md, "Where the frictional step goes"). The rest is the law's own
     operations, in the plain loop's order, bit for bit: particle i's state is read once
     per row and its force and torque summed in registers, in the same order as into the
     arrays (no partner of the row is i itself); the partner and list indices are unsigned
@@ -565,7 +571,7 @@ def far_capacity(nl, blocks):
 @njit(cache=True, fastmath=FMA, parallel=True)
 def forces_blocks(p, nl, w, law, hist_dt, update_history, blocks):
     """:func:`forces` (no records) with the row blocks ``blocks.rows[b]:blocks.rows[b+1]`` of
-    :class:`granular.engine.parallel.Blocks` in parallel.
+    :class:`granular.engine.state.Blocks` in parallel.
 
     Race-free scatter: a row adds its pair's force to i and its reaction to j > i. Each
     block first zeroes and then fills its own particles only (its rows and their partners

@@ -1,6 +1,6 @@
 """The simulation engine: one scene's particles, walls, neighbour list and integrator state
-(the groups of :mod:`granular.engine.state`), stepped by the kernels, guarded, sampled,
-snapshotted and restored.
+(the groups of :mod:`granular.engine.state`), set up, stepped by the kernels
+(:func:`granular.engine.integrate.advance`), sampled, snapshotted and restored.
 
 Units: SI (s, m, kg, N, J). Stage time starts at 0 in each stage; the state carried from one
 stage to the next is positions, velocities, angular velocities and the tangential
@@ -8,24 +8,31 @@ displacements of the contacts; integrator derivatives are re-initialised from th
 each stage start (``acc`` from the first force evaluation, higher ones zero), so a stage run
 from a file behaves exactly like one run straight after its predecessor.
 
-Walls are the box planes a scene lists (``box.walls``); see :mod:`granular.engine.contact`
-for their normals and sign conventions.
+Walls are the box planes a scene lists (``box.walls``), named by a
+:class:`granular.engine.walls.WallSet`; see :mod:`granular.engine.contact` for their normals
+and sign conventions. The guard and the last good copy are in :mod:`granular.engine.guard`,
+the failure types in :mod:`granular.engine.status` (importable from here too), the list's
+rebuild in :mod:`granular.engine.neighbours`.
 """
 
 import logging
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
-from ..model.materials import pair_coefficients, wall_coefficients
 from ..model.generate import explicit_particles
-from ..model.scene import WALL_LABELS, Scene, defaults, wall_normal, wall_sign
-from ..model.timestep import auto_dt, choose_dt, time_scales
+from ..model.materials import pair_coefficients, wall_coefficients
+from ..model.scene import WALL_LABELS, Scene, wall_sign
+from ..model.timestep import choose_dt
 from . import allocator, cache, neighbours, parallel, state
-from .contact import count_contacts, elastic_energy, forces
+from .contact import count_contacts, forces
+from .guard import GOOD, Guard
 from .integrate import SCHEMES, advance, kinetic_energy
-from .status import Status
+from .status import Failure, InstabilityError, SettleError, SimulationError, Status
+from .walls import WallSet
+
+__all__ = ["COUNTERS", "Engine", "Failure", "InstabilityError", "SettleError",
+           "SimulationError", "WallSet"]
 
 log = logging.getLogger("granular")
 
@@ -37,73 +44,7 @@ COUNTERS = ("step", "ke", "max_overlap_seen", "n_rebuilds")
 """The engine's scalars a snapshot keeps beside its state groups."""
 
 
-@dataclass(frozen=True)
-class Failure:
-    """Why and where the guard stopped a run: stage time (s), step, particle and status."""
-    time: float
-    step: int
-    particle: int
-    status: Status
-
-
-class SimulationError(RuntimeError):
-    """A run that cannot go on; ``last_good`` is the state dict of the last good sample."""
-
-    def __init__(self, message, last_good=None, failure=None):
-        super().__init__(message)
-        self.last_good = last_good
-        self.failure = failure
-
-
-class InstabilityError(SimulationError):
-    """The guard stopped a run (non-finite values, an excessive overlap or an energy jump);
-    ``failure`` says which (:class:`Failure`)."""
-
-
-class SettleError(SimulationError):
-    """Settling did not reach the kinetic-energy threshold within ``settle.max_time``."""
-
-
-@dataclass
-class WallSet:
-    """The walls of a run as a scene or a state names them: labels, each wall's coordinate
-    along its axis (m) and velocity (m/s); the inward normals, plane offsets
-    (``n . x = offset``) and their rates follow."""
-    labels: list
-    position: np.ndarray
-    velocity: np.ndarray = None
-
-    def __post_init__(self):
-        self.position = np.asarray(self.position, dtype=float).copy()
-        n = len(self.labels)
-        self.velocity = (np.zeros((n, 3)) if self.velocity is None
-                         else np.asarray(self.velocity, dtype=float).reshape(n, 3).copy())
-        self.normal = np.array([wall_normal(lb) for lb in self.labels]).reshape(n, 3)
-        self.index = np.array([WALL_LABELS.index(lb) for lb in self.labels], dtype=np.int64)
-        self.sign = np.array([wall_sign(lb) for lb in self.labels], dtype=float)
-
-    @property
-    def offset(self):
-        return self.sign * self.position
-
-    @property
-    def speed(self):
-        """Rate of change of each offset (m/s): ``n . v``."""
-        return np.einsum("wi,wi->w", self.normal, self.velocity) if len(self.labels) else np.zeros(0)
-
-    @classmethod
-    def of_scene(cls, scene):
-        labels = list(scene.box.walls)
-        return cls(labels, [scene.box.bound(lb) for lb in labels])
-
-    @classmethod
-    def of_state(cls, s):
-        """The walls saved with a state dict, at rest."""
-        return cls(list(s["wall_labels"]), s["wall_position"],
-                   np.zeros((len(s["wall_labels"]), 3)))
-
-
-class Engine:
+class Engine(Guard):
     """A DEM run over one scene.
 
     ``particles`` is a dict as made by :func:`granular.model.generate.particles` and may carry
@@ -115,17 +56,10 @@ class Engine:
     ``dt`` None takes the scene's (:func:`granular.model.timestep.choose_dt`); with ``align``
     (s) an ``auto`` step is shortened to the next whole fraction of that interval.
 
-    The guard stops a run with :class:`InstabilityError` on non-finite values, on an overlap
-    above ``guard.max_overlap_fraction`` (both checked every step), or on an energy jump
-    with no source (checked at every sample): the mechanical energy less the work of the
-    moving walls, ``E - W`` (:meth:`energies`), rising above its running minimum by more
-    than ``max_energy_jump`` times the largest kinetic + elastic energy seen so far
-    (``max_energy_jump``: the argument, else the scene's ``guard.max_energy_jump``, 0.1 by
-    default; ``inf``, or a scene value null, disables it). Gravity is inside E and the walls'
-    work is subtracted, so only the integration can make ``E - W`` grow; damping and
-    friction make it fall. The error carries the last good sample's full state (contacts
-    included) and the :class:`Failure`, and the engine is rewound to that sample (its Gear
-    derivatives are not: it is not meant to run on).
+    The guard (:class:`granular.engine.guard.Guard`, a base of this class) stops a run with
+    :class:`granular.engine.status.InstabilityError` on non-finite values, an excessive
+    overlap or an energy jump with no source (``max_energy_jump``: the argument, else the
+    scene's ``guard.max_energy_jump``), and rewinds the engine to its last good sample.
     """
 
     def __init__(self, scene, particles, walls=None, dt=None, max_energy_jump=None,
@@ -160,12 +94,6 @@ class Engine:
         self.ke = kinetic_energy(p)
         self.n_rebuilds = 0
         self.max_overlap_seen = 0.0   # largest overlap / smaller radius met so far
-        if max_energy_jump is None:
-            max_energy_jump = scene.guard.max_energy_jump
-        self.max_energy_jump = np.inf if max_energy_jump is None else float(max_energy_jump)
-        self.max_energy_growth = 0.0  # largest (E - W - running min) / energy scale so far
-        self._energy = None           # guard bookkeeping, started by the first run()
-        self.failure = None           # the guard's stop, if any (Failure)
         self.neighbours = state.Neighbours(np.zeros(self.n + 1, dtype=np.int64),
                                            np.zeros(0, dtype=np.int64), np.zeros((0, 3)),
                                            np.empty_like(p.pos), skin_min)
@@ -175,11 +103,7 @@ class Engine:
         if "contact_first" in particles:
             self._restore_history(particles)
         self._initial_forces()
-        # the last good sample's copies, refilled at every sample (see _keep_good)
-        self._good_arrays = {k: np.empty_like(p.pos) for k in _GOOD}
-        self._good_pairs = (np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64),
-                            np.empty((0, 3)))
-        self._keep_good()
+        self._start_guard(max_energy_jump)
 
     @property
     def dt(self):
@@ -348,175 +272,6 @@ class Engine:
         """Kernel threads of the last :meth:`run` (:mod:`granular.engine.parallel`)."""
         return self.stepping.threads
 
-    # -- the guard -------------------------------------------------------------------------
-    def energies(self):
-        """Energies (J) of the current state: ``kinetic`` (translation + rotation),
-        ``elastic`` (stored in the contact springs,
-        :func:`granular.engine.contact.elastic_energy`), ``potential`` (gravitational,
-        ``-sum m g . x``), ``wall_work`` (done on the particles by the moving walls since the
-        stage start) and ``balance`` = kinetic + elastic + potential - wall_work, which no
-        source can raise: only damping, friction and the integration error change it."""
-        p = self.particles
-        el = elastic_energy(p, self.neighbours, self.walls, self.law)
-        ke = kinetic_energy(p)
-        pe = -float(p.mass @ (p.pos @ self.stepping.gravity))
-        w = float(self.walls.work[0])
-        return dict(kinetic=ke, elastic=el, potential=pe, wall_work=w,
-                    balance=ke + el + pe - w)
-
-    def _energy_start(self):
-        e = self.energies()
-        p = self.particles
-        # round-off allowance: the potential is a sum of large terms of either sign
-        roundoff = 1e-9 * float(np.abs(p.mass * (p.pos @ self.stepping.gravity)).sum())
-        self._energy = dict(minimum=e["balance"], scale=e["kinetic"] + e["elastic"],
-                            roundoff=roundoff)
-
-    def _check_energy(self):
-        if not np.isfinite(self.max_energy_jump):
-            return
-        e = self.energies()
-        g = self._energy
-        g["scale"] = max(g["scale"], e["kinetic"] + e["elastic"])
-        rise = e["balance"] - g["minimum"]
-        if not np.isfinite(rise):
-            self._fail(Status.NONFINITE, 0.0, -1)
-        if g["scale"] > 0.0:
-            self.max_energy_growth = max(self.max_energy_growth, rise / g["scale"])
-        if not self._within_allowance(rise, g["scale"], self.max_energy_jump):
-            self._fail(Status.ENERGY, 0.0, -1, (rise, g["scale"], e["wall_work"]))
-        g["minimum"] = min(g["minimum"], e["balance"])
-
-    def _within_allowance(self, rise, scale, jump):
-        """The energy guard's test: a rise (J) of the balance above its running minimum within
-        ``jump`` times the energy scale (J) plus the round-off allowance."""
-        return rise <= jump * scale + self._energy["roundoff"]
-
-    def _keep_good(self):
-        """Remember the current (checked) state, with the contact history, as the last good one.
-
-        The history is kept sparse: only its nonzero entries (most list pairs and wall slots
-        are not in contact, their history is zero), the pairs by their particles, not by
-        their rows, so that the list need not be kept with them (after a rebuild that would
-        be a third list in memory while the next is built). The copies are refilled in the
-        same arrays from sample to sample (fresh ones would be faulted in page by page every
-        time), so ``last_good`` holds until the next sample only."""
-        self.last_good = self.state(copy_constants=False, into=self._good_arrays)
-        nl = self.neighbours
-        first, second, xi_pairs = self._good_pairs
-        m = neighbours.history_pairs_into(nl.start, nl.j, nl.xi, first, second, xi_pairs)
-        if m > first.shape[0]:
-            # more contacts than ever before: larger arrays, the old ones dropped first
-            self._good_pairs = self._good_history = first = second = xi_pairs = None
-            cap = m + m // 8
-            self._good_pairs = first, second, xi_pairs = (
-                np.empty(cap, dtype=np.int64), np.empty(cap, dtype=np.int64),
-                np.empty((cap, 3)))
-            neighbours.history_pairs_into(nl.start, nl.j, nl.xi, first, second, xi_pairs)
-        xi_wall = self.walls.xi.reshape(-1, 3)
-        rows = neighbours.history_rows(xi_wall)
-        self._good_history = (self.step, first[:m], second[:m], xi_pairs[:m], rows,
-                              xi_wall[rows])
-
-    def _rewind_to_last_good(self):
-        """Put the engine back at its last good sample and return that state with its
-        contacts (what a failed stage keeps in ``<out>.lastgood.nc``)."""
-        good = self.last_good
-        if "contact_first" in good:
-            return good
-        p, w = self.particles, self.walls
-        self.step = int(good["step"])
-        p.pos[:], p.vel[:], p.omega[:] = (good["position"], good["velocity"],
-                                          good["angular_velocity"])
-        w.offset[:] = w.offset0 + w.speed * self.time
-        step, first, second, xi_pairs, rows, xi_walls = self._good_history
-        self.neighbours.xi[:], w.xi[:] = 0.0, 0.0
-        self._rebuild()                  # a list (and wall mask) of the good positions
-        if step == self.step:
-            # that list holds every pair with a history (in contact there, or a hair apart
-            # after the corrector), and the forces do not depend on which list
-            nl = self.neighbours
-            neighbours.place_history(nl.start, nl.j, first, second, xi_pairs, nl.xi)
-            self.walls.xi.reshape(-1, 3)[rows] = xi_walls
-        # else the history went with a state set from outside (a resumed checkpoint)
-        self._evaluate()
-        self.ke = kinetic_energy(p)
-        self.last_good = self.full_state()
-        return self.last_good
-
-    def _fail(self, status, worst, q, energy=None):
-        t, step = self.time, self.step
-        p = self.particles
-        if status == Status.NONFINITE:
-            bad = ~np.isfinite(np.hstack([p.pos, p.vel, p.omega])).all(axis=1)
-            q = int(np.argmax(bad)) if bad.any() else q
-            cause = "non-finite position or velocity"
-        elif status == Status.ENERGY:
-            rise, scale, work = energy
-            ke = 0.5 * (p.mass * (p.vel ** 2).sum(axis=1)
-                        + p.inertia * (p.omega ** 2).sum(axis=1))
-            q = int(np.argmax(ke))
-            cause = (f"energy jump with no source: the mechanical energy (kinetic + elastic + "
-                     f"gravitational) less the work of the moving walls ({work:.4g} J) rose "
-                     f"{rise:.4g} J above its running minimum, {rise / scale:.3g} of the "
-                     f"energy scale {scale:.4g} J (largest kinetic + elastic energy so far), "
-                     f"above guard.max_energy_jump = {self.max_energy_jump:g}; the fastest "
-                     f"particle is {q}, the largest overlap "
-                     f"{self._largest_overlap():.3g} of the smaller radius")
-        else:
-            cause = (f"overlap {worst:.3g} of the smaller radius, above "
-                     f"guard.max_overlap_fraction = {self.scene.guard.max_overlap_fraction:g}")
-        self.failure = Failure(t, step, int(q), status)
-        suggest = 0.5 * self.dt
-        auto = None
-        try:
-            ts = time_scales(self.scene, self.last_good["position"], self.last_good["velocity"],
-                             p.radius, p.mass)
-            auto = auto_dt(self.scene, ts)
-            suggest = min(suggest, auto)
-            hint = (f"; dt: auto gives {auto:.3g} s, {ts.limited_by()}; the "
-                    f"{self.scene.integrator.scheme} stability bound of the stiffest single "
-                    f"contact is {ts.bound:.3g} s")
-        except (ValueError, FloatingPointError, ZeroDivisionError):
-            hint = ""
-        if status == Status.OVERLAP and auto is not None and self.dt <= auto * (1.0 + 1e-9) \
-                and self._energy_held():
-            likely = (f"Likely cause: the particles are driven harder than the material "
-                      f"allows: dt = {self.dt:.3g} s is at or below dt: auto ({auto:.3g} s) and "
-                      f"the energy balance has not risen, so the integration resolves the "
-                      f"contacts and a smaller dt will not help; a stiffer material, slower "
-                      f"particles or a larger guard.max_overlap_fraction will.")
-        else:
-            likely = (f"Likely cause: the time step dt = {self.dt:.3g} s is too large for the "
-                      f"contact stiffness or impact speed (try dt <= {suggest:.3g} s{hint}), "
-                      f"or the particles are driven harder than the material allows.")
-        good = self._rewind_to_last_good()
-        raise InstabilityError(
-            f"unstable run stopped at t = {t:.6g} s (step {step}): particle {q}: {cause}. "
-            f"{likely} The last good state (t = {good['time']:.6g} s) is kept.", good,
-            self.failure)
-
-    def _energy_held(self):
-        """True when the energy balance of the current state lies within the guard's allowance
-        above its running minimum (no sign of a numerical blow-up)."""
-        g = self._energy
-        if g is None:
-            return False
-        e = self.energies()
-        if not np.isfinite(e["balance"]):
-            return False
-        jump = self.max_energy_jump
-        if not np.isfinite(jump):      # guard off: judge by the allowance it has by default
-            jump = defaults().guard.max_energy_jump
-        return self._within_allowance(e["balance"] - g["minimum"],
-                                      max(g["scale"], e["kinetic"] + e["elastic"]), jump)
-
-    def _largest_overlap(self):
-        """Largest overlap / smaller radius of the current state."""
-        with self._forces_kept():
-            _, _, worst, _ = self._evaluate()
-        return worst
-
     # -- snapshot and restore --------------------------------------------------------------
     def groups(self):
         """The state groups by name (what a snapshot holds)."""
@@ -557,11 +312,7 @@ class Engine:
         eng.last_good = eng.state()
         return eng
 
-    # -- output ----------------------------------------------------------------------------
-    def _forces_kept(self):
-        """A context in which a force evaluation leaves the engine's forces as they were."""
-        return _Kept(self)
-
+    # -- the current state, as the datasets take it ----------------------------------------
     def contacts(self):
         """The contacts of the current state: dict of ``contact_first``, ``contact_second``
         (wall as ``-1-wall_index`` of the six labels), ``contact_force`` (on first, N),
@@ -595,7 +346,7 @@ class Engine:
         ``position``, ``velocity`` and ``angular_velocity`` arrays (n, 3), receives those
         copies instead of new arrays."""
         p = self.particles
-        moving = {name: getattr(p, f) for name, f in _GOOD.items()}
+        moving = {name: getattr(p, f) for name, f in GOOD.items()}
         if into is None:
             copies = {k: a.copy() for k, a in moving.items()}
         else:
@@ -622,7 +373,8 @@ class Engine:
 def _warm_up():
     """Run every kernel an engine uses once, on two frictional spheres touching the floor
     and a side wall, so that numba compiles and caches them all
-    (:func:`granular.engine.cache.compile_once`)."""
+    (:func:`granular.engine.cache.compile_once`; here, not there: it needs the engine, and
+    the cache module is imported by every kernel module)."""
     sc = Scene.from_mapping({
         "particles": {"explicit": {"position": [[0.03, 0.05, 0.0299], [0.05, 0.05, 0.09]],
                                    "radius": 0.03, "overlap_tolerance": 0.01}},
@@ -634,25 +386,3 @@ def _warm_up():
     eng.place_wall("z_max", -0.01)
     eng.run(4 * eng.dt, 2 * eng.dt)
     eng.full_state()
-
-
-_GOOD = {"position": "pos", "velocity": "vel", "angular_velocity": "omega"}
-"""The state dict's moving arrays and their fields of :class:`granular.engine.state.Particles`:
-what the last good sample copies (its history is kept sparse beside them)."""
-
-
-class _Kept:
-    """Keeps an engine's forces, torques and wall forces across a block (an extra evaluation
-    for output must not change what the next step starts from)."""
-
-    def __init__(self, engine):
-        self.engine = engine
-
-    def __enter__(self):
-        p, w = self.engine.particles, self.engine.walls
-        self.saved = p.force.copy(), p.torque.copy(), w.force.copy()
-
-    def __exit__(self, *exc):
-        p, w = self.engine.particles, self.engine.walls
-        p.force[:], p.torque[:], w.force[:] = self.saved
-        return False

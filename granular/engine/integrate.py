@@ -17,7 +17,8 @@ velocities (the usual choice for velocity-dependent DEM forces, as in LIGGGHTS);
 
 :func:`advance` runs many steps in one compiled loop and returns early after a list rebuild
 or when the guard trips; the Python side (:mod:`granular.engine.engine`) does the sampling
-and bookkeeping between calls.
+and bookkeeping between calls. The forces are :mod:`granular.engine.contact`'s; the list's
+rebuild and its tests are :mod:`granular.engine.neighbours`'.
 """
 
 import numpy as np

@@ -20,6 +20,14 @@ surviving pair its tangential displacement in one merge pass when the list is re
 On more than one thread (:mod:`granular.engine.parallel`) a rebuild searches the rows and carries
 the history in blocks of rows in parallel (:func:`build_blocks`, :func:`carry_history_blocks`):
 a list is integers and a history is copied, so the result is the serial one exactly.
+
+The rebuild is here too: :func:`rebuild_list` makes the new list (its skin from
+:func:`adaptive_skin`), carries the history over and makes the wall mask; its tests are
+:func:`moved_half_skin` (positions already predicted for the next force evaluation),
+:func:`needs_rebuild` (a corrected state, looking a step ahead) and :func:`walls_moved`;
+:func:`make_blocks` cuts a new list into the blocks of a parallel step. The stepping loop
+that runs the tests and rebuilds is :func:`granular.engine.integrate.advance`; the engine
+rebuilds at set-up and rewind (:mod:`granular.engine.engine`, :mod:`granular.engine.guard`).
 """
 
 import numpy as np

@@ -27,6 +27,9 @@ The count is the number of blocks, so a given setting gives the same bits on any
 with FMA instructions (the kernels fuse multiply-adds: :data:`granular.engine.contact.FMA`);
 numba runs at most its pool size of threads (``numba.config.NUMBA_NUM_THREADS``, the number
 of cores unless ``NUMBA_NUM_THREADS`` says otherwise) and queues any further blocks.
+
+The blocks and their scratch are a state group, :class:`granular.engine.state.Blocks`, made
+for each list by :func:`granular.engine.neighbours.make_blocks` from :func:`row_blocks`.
 """
 
 import logging

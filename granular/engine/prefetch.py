@@ -3,8 +3,8 @@ line of element ``k`` of the contiguous array ``a`` (counted flat, as ``a.reshap
 its L2 cache, and returns at once.
 
 Why the contact kernels need it. A row of the half neighbour list reads its partners j > i,
-and in a packing built layer by layer they lie about a layer ahead (in the paper's packing
-j - i runs from 7 to 379, median 77): farther than the hardware prefetchers run ahead of the
+and in a packing built layer by layer they lie about a layer ahead (measured:
+benchmarks/README.md, "Prefetch"): farther than the hardware prefetchers run ahead of the
 row stream, so once the state no longer fits the caches the first row to reach a particle
 waits for memory. Prefetching, a few rows ahead, the state of a row's furthest partner (the
 rows are sorted, so it is the row's last entry, and usually the first row to reach that
@@ -13,7 +13,7 @@ caches the prefetches only cost instructions, so the kernels leave them out belo
 :data:`MIN_PARTICLES`.
 
 A prefetch is a hint: it never faults, changes no value, and an address outside the array
-only wastes the hint.
+only wastes the hint. The kernels that use it are in :mod:`granular.engine.contact`.
 """
 
 from llvmlite import ir
@@ -23,7 +23,7 @@ from numba.extending import intrinsic
 
 MIN_PARTICLES = 16384
 """The contact kernels prefetch for this many particles and more: below it the state stays
-in the caches (L2 of 512 KB a core, a share of the L3), where prefetches only cost
+in the caches (measured: benchmarks/README.md, "Prefetch"), where prefetches only cost
 instructions; between the counts where prefetching gained nothing and where it did
 (benchmarks/README.md, "Prefetch"); no result depends on it."""
 

@@ -21,7 +21,9 @@ import numpy as np
 from ..analysis import stress
 from ..model import generate
 from ..model.scene import WALL_LABELS
-from .engine import Engine, SettleError, WallSet
+from .engine import Engine
+from .status import SettleError
+from .walls import WallSet
 
 log = logging.getLogger("granular")
 
@@ -79,7 +81,7 @@ def settle(scene, particles=None, progress_every=5.0, checkpoint=None):
 
     Judging over a window matters: a lightly damped frictionless packing keeps a slowly
     decaying bounce whose kinetic energy passes through near-zero twice a period.
-    Raises :class:`granular.engine.engine.SettleError` (with the last state) when
+    Raises :class:`granular.engine.status.SettleError` (with the last state) when
     ``settle.max_time`` passes first. With a ``checkpoint`` (module docstring) the run saves
     itself periodically and resumes from a matching checkpoint.
     """

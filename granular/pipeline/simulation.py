@@ -13,8 +13,9 @@ themselves (:mod:`granular.pipeline.checkpoint`) and resume after a kill.
 import os
 
 from ..engine import runs
-from ..engine.engine import Engine, SimulationError
+from ..engine.engine import Engine
 from ..engine.parallel import set_threads, threads
+from ..engine.status import SimulationError
 from ..io import datasets
 from ..model import generate
 from ..model.memory import check_memory

@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from granular.engine import runs
-from granular.engine.engine import Engine, InstabilityError, SimulationError, WallSet
+from granular.engine.engine import Engine
 from granular.engine.contact import elastic_energy
-from granular.engine.status import Status
+from granular.engine.status import InstabilityError, SimulationError, Status
+from granular.engine.walls import WallSet
 from granular.io import datasets
 from granular.model import generate
 from granular.pipeline import simulation

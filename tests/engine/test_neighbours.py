@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from granular.engine import neighbours, state
-from granular.engine.engine import Engine, WallSet
+from granular.engine.engine import Engine
+from granular.engine.walls import WallSet
 from granular.model import generate
 from granular.model.scene import Scene
 

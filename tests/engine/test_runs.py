@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from granular.engine import runs
-from granular.engine.engine import Engine, SettleError
+from granular.engine.engine import Engine
+from granular.engine.status import SettleError
 from granular.io import datasets
 from granular.model import generate
 from granular.pipeline import simulation

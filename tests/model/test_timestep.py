@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from granular.engine.engine import Engine, InstabilityError
+from granular.engine.engine import Engine
+from granular.engine.status import InstabilityError
 from granular.model import generate
 from granular.model.scene import Scene
 from granular.model.timestep import COORDINATION, TimeStepError, auto_dt, stability_limit, time_scales

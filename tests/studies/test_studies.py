@@ -14,7 +14,7 @@ from PIL import Image
 
 import scenes
 from granular.engine import runs
-from granular.engine.engine import InstabilityError
+from granular.engine.status import InstabilityError
 from granular.io import datasets
 from granular.model.scene import Scene
 from granular.plots import studies as plot_studies

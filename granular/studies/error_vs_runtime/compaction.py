@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from ...engine import runs as engine_runs
-from ...engine.engine import InstabilityError
+from ...engine.status import InstabilityError
 from ...model.scene import WALL_LABELS
 from ...model.timestep import time_scales
 from .cases import LIMIT_FRACTION, QUANTITIES, SCHEMES

@@ -10,7 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...engine.engine import Engine, WallSet
+from ...engine.engine import Engine
+from ...engine.walls import WallSet
 from ...model import generate
 from ...model.mapping import deep_merge
 from ...model.scene import Scene

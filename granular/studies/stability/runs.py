@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from ...engine.engine import InstabilityError, SimulationError
+from ...engine.status import InstabilityError, SimulationError
 from ...io import datasets
 from ...model.timestep import TimeStepError
 from ...pipeline import params, simulation
