@@ -27,12 +27,13 @@ The count is the number of blocks, so a given setting gives the same bits on any
 with FMA instructions (the kernels fuse multiply-adds: :data:`granular.engine.contact.FMA`);
 numba runs at most its pool size of threads (``numba.config.NUMBA_NUM_THREADS``, the number
 of cores unless ``NUMBA_NUM_THREADS`` says otherwise) and queues any further blocks.
+
+The blocks and their scratch are a state group, :class:`granular.engine.state.Blocks`, made
+for each list by :func:`granular.engine.neighbours.make_blocks` from :func:`row_blocks`.
 """
 
 import logging
 import os
-from typing import NamedTuple
-
 import numpy as np
 from numba import njit
 
@@ -108,24 +109,6 @@ def threads():
         if numba.get_num_threads() != run:
             numba.set_num_threads(run)
     return n
-
-
-class Blocks(NamedTuple):
-    """The fixed blocks of a parallel step and each block's scratch (B blocks):
-    ``rows`` (B+1,) the boundaries of the row (and particle) blocks; ``far_j`` (B, F) and
-    ``far_f`` (B, F, 6) the reactions (force and torque) on particles past a block, ``n_far``
-    (B,) how many; ``wall`` (B, W, 3) each block's wall forces (N); ``worst`` (B,),
-    ``worst_p`` (B,) its largest overlap ratio and particle; ``energy`` (B,) twice its
-    kinetic energy (J) and ``rebuild`` (B,) whether it asks for a list rebuild."""
-    rows: np.ndarray
-    far_j: np.ndarray
-    far_f: np.ndarray
-    n_far: np.ndarray
-    wall: np.ndarray
-    worst: np.ndarray
-    worst_p: np.ndarray
-    energy: np.ndarray
-    rebuild: np.ndarray
 
 
 @njit(cache=True)
