@@ -26,6 +26,7 @@ import numpy as np
 from numba import get_num_threads, njit, prange, set_num_threads
 
 from granular.engine import parallel
+
 from record import Record
 
 

@@ -47,9 +47,9 @@ DT = 1e-4
 WARMUP = 100
 
 sys.path.insert(0, HERE)
-from throughput import run_case as granular_case  # noqa: E402
 from paper_state import settled_state  # noqa: E402
 from record import Record  # noqa: E402
+from throughput import run_case as granular_case  # noqa: E402
 
 
 def write_data(state, path, lx, ly):

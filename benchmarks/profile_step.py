@@ -33,9 +33,10 @@ from numba import njit  # noqa: E402
 from granular.engine import state  # noqa: E402
 from granular.engine.contact import forces  # noqa: E402
 from granular.engine.engine import Engine  # noqa: E402
-from granular.engine.walls import WallSet  # noqa: E402
 from granular.engine.integrate import _finish_rows  # noqa: E402
+from granular.engine.walls import WallSet  # noqa: E402
 from granular.model.scene import Scene  # noqa: E402
+
 from paper_state import settled_state  # noqa: E402
 from record import Record  # noqa: E402
 

@@ -216,8 +216,8 @@ def run_case(mu, copies, thread_counts, steps, source_file):
     import numba
 
     from granular.engine.engine import Engine
-    from granular.engine.walls import WallSet
     from granular.engine.parallel import set_threads
+    from granular.engine.walls import WallSet
     set_threads(max(thread_counts))   # the pool and its layer first (see the docstring)
     for t in thread_counts:    # and every kernel run once, before the memory baseline: the
         set_threads(t)         # thread pool's stacks are a fixed cost, not the engine's

@@ -18,6 +18,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 from granular.engine.engine import Engine  # noqa: E402
 from granular.engine.walls import WallSet  # noqa: E402
 from granular.model.scene import Scene  # noqa: E402
+
 from paper_state import settled_state  # noqa: E402
 from record import Record  # noqa: E402
 

@@ -10,8 +10,14 @@ from pathlib import Path
 
 import pytest
 
-from granular.sources import (Import, imports, imports_top, module_name, module_paths,
-                              package_imports)
+from granular.sources import (
+    Import,
+    imports,
+    imports_top,
+    module_name,
+    module_paths,
+    package_imports,
+)
 
 PACKAGE = Path(__file__).resolve().parents[1] / "granular"
 

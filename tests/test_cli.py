@@ -11,6 +11,7 @@ import yaml
 
 from granular import cli
 from granular.io import datasets
+
 import scenes
 
 # 12 particles, 3 layers of 2 x 2 cells: settles (frictionless) in about 2 s of simulated time.

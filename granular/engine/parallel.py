@@ -34,6 +34,7 @@ for each list by :func:`granular.engine.neighbours.make_blocks` from :func:`row_
 
 import logging
 import os
+
 import numpy as np
 from numba import njit
 

@@ -33,8 +33,7 @@ import numpy as np
 import xarray as xr
 
 from .. import __version__
-from ..analysis import stress
-from ..analysis import tables
+from ..analysis import stress, tables
 from ..analysis.quantities import QUANTITIES
 from ..analysis.tables import PAPER_VALUES
 from ..model.scene import WALL_LABELS

@@ -27,7 +27,6 @@ one that runs. A job checks its own scene against its own memory when it starts
 import json
 import math
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
 
 from ..model.scene import Scene, SceneError
 from ..model.sweep import case_scene, cases

@@ -53,8 +53,7 @@ from matplotlib.patches import Rectangle
 
 from ..analysis import stress
 from ..io import datasets
-from .render3d import (_FACES, VIEW, _box_bounds, _draw_axes3d, _draw_box, _draw_spheres,
-                       _fit_view)
+from .render3d import _FACES, VIEW, _box_bounds, _draw_axes3d, _draw_box, _draw_spheres, _fit_view
 from .style import CMAP, COLORS, PARTICLE_COLOR, _figure, _friction, _require, _save, _sources
 
 _LATERAL = ("x_min", "x_max", "y_min", "y_max")

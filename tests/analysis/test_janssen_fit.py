@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+
 from granular.analysis.janssen import apparent_mass, fit, saturation_fraction
 
 D, RHO, G = 0.4, 600.0, 9.81

@@ -1,6 +1,7 @@
 """The paper's comparison table: reference values, the whole-box identity, rendering."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,10 +10,7 @@ import yaml
 from granular.analysis import tables
 from granular.io import datasets
 from granular.model.scene import Scene
-from granular.pipeline import postprocess
-from granular.pipeline import simulation
-
-from pathlib import Path
+from granular.pipeline import postprocess, simulation
 
 VALUES = Path(__file__).resolve().parents[2] / "workflow" / "data" / "paper_values.yaml"
 

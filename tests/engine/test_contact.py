@@ -6,6 +6,7 @@ import numpy as np
 from granular.engine import contact, state
 from granular.engine.engine import Engine
 from granular.engine.prefetch import MIN_PARTICLES
+
 from scenes import packing
 
 

@@ -7,16 +7,16 @@ import numpy as np
 import pytest
 
 from granular.engine import runs
-from granular.engine.engine import Engine
 from granular.engine.contact import elastic_energy
+from granular.engine.engine import Engine
 from granular.engine.status import InstabilityError, SimulationError, Status
 from granular.engine.walls import WallSet
 from granular.io import datasets
 from granular.model import generate
-from granular.pipeline import simulation
-from granular.model.scene import Scene
 from granular.model.materials import law_coefficients
+from granular.model.scene import Scene
 from granular.model.timestep import stability_limit, time_scales
+from granular.pipeline import simulation
 
 import scenes
 

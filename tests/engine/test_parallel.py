@@ -8,6 +8,7 @@ import pytest
 from granular.engine import contact, neighbours, parallel, state
 from granular.engine.engine import Engine
 from granular.pipeline import simulation
+
 from scenes import packing
 
 

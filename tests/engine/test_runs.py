@@ -12,9 +12,9 @@ from granular.engine.engine import Engine
 from granular.engine.status import SettleError
 from granular.io import datasets
 from granular.model import generate
+from granular.model.scene import WALL_LABELS, Scene
 from granular.pipeline import simulation
 from granular.pipeline.params import parameters
-from granular.model.scene import WALL_LABELS, Scene
 
 G = 9.81
 # A small paper-like scene: paper material and law, 36 particles in a 0.3 x 0.3 m box (4 layers

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+
 from granular.engine.engine import Engine
 from granular.model import generate
 from granular.model.materials import pair_coefficients, wall_coefficients

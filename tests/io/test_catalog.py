@@ -16,6 +16,7 @@ from granular.io import catalog
 from granular.model.scene import Scene
 from granular.pipeline import simulation
 from granular.pipeline.params import parameters
+
 import scenes
 
 # 12 frictional spheres in 3 layers of 2 x 2 cells: the whole chain runs in about a second.

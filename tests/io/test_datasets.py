@@ -16,6 +16,7 @@ from granular.io import datasets, variables
 from granular.model import generate
 from granular.model.scene import WALL_LABELS, Scene
 from granular.pipeline import simulation
+
 import scenes
 
 # A tiny frictional scene that settles in about 2 s of simulated time (well under a second).

@@ -14,6 +14,7 @@ from granular.analysis import stress
 from granular.io import datasets, paraview
 from granular.model.scene import WALL_LABELS, Scene
 from granular.pipeline import simulation
+
 import scenes
 
 # A tiny frictional scene (12 spheres in 3 layers of 2 x 2 cells; the smoke scene of

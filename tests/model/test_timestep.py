@@ -14,7 +14,13 @@ from granular.engine.engine import Engine
 from granular.engine.status import InstabilityError
 from granular.model import generate
 from granular.model.scene import Scene
-from granular.model.timestep import COORDINATION, TimeStepError, auto_dt, stability_limit, time_scales
+from granular.model.timestep import (
+    COORDINATION,
+    TimeStepError,
+    auto_dt,
+    stability_limit,
+    time_scales,
+)
 
 SCHEMES = ["gear5", "verlet"]
 

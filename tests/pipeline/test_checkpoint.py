@@ -10,8 +10,8 @@ import pytest
 import xarray as xr
 import yaml
 
-from granular.pipeline import checkpoint, simulation
 from granular.model.scene import Scene
+from granular.pipeline import checkpoint, simulation
 
 import scenes
 

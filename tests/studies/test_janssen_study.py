@@ -3,6 +3,7 @@ the report's reading (granular.studies.janssen)."""
 
 import numpy as np
 import pytest
+
 from granular.io import datasets
 from granular.model.materials import wall_coefficients
 from granular.studies.janssen import stages

@@ -13,19 +13,20 @@ import numpy as np
 import pytest
 from PIL import Image
 
-import scenes
 from granular.engine import runs
 from granular.engine.status import InstabilityError
 from granular.io import datasets
 from granular.model.scene import Scene
+from granular.model.timestep import COORDINATION, DEFAULT_DT_FRACTION
 from granular.plots import studies as plot_studies
 from granular.plots import style
 from granular.studies.error_vs_runtime import cases, compaction, measure, report, stages, summary
 from granular.studies.stability import cases as scases
 from granular.studies.stability import report as sreport
-from granular.studies.stability import trial as strial
 from granular.studies.stability import stages as sstages
-from granular.model.timestep import COORDINATION, DEFAULT_DT_FRACTION
+from granular.studies.stability import trial as strial
+
+import scenes
 
 ROOT = Path(__file__).resolve().parents[2]
 FEW = (0.005, 0.01, 0.02)
@@ -376,6 +377,7 @@ def test_the_discretisation_error_is_set_beside_the_ensembles_spread(tmp_path):
     """σ33 over a scene's three seeds of -1500, -1600, -1700 Pa: a spread of 100/1600; the
     report sets the compaction case's error at each scheme's default step beside it."""
     import yaml
+
     from granular.analysis.quantities import QUANTITIES
     from granular.model.timestep import DEFAULT_DT_FRACTION
     values = yaml.safe_load((Path(__file__).resolve().parents[2] / "workflow" / "data"

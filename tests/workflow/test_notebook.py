@@ -10,8 +10,9 @@ import pytest
 from jupyter_client.kernelspec import KernelSpecManager, NoSuchKernel
 from nbclient import NotebookClient
 
-from granular.pipeline import postprocess, simulation
 from granular.model.scene import Scene
+from granular.pipeline import postprocess, simulation
+
 import scenes
 
 NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "explore.ipynb"

@@ -19,7 +19,6 @@ from ...model.scene import WALL_LABELS
 from ...model.timestep import time_scales
 from .cases import LIMIT_FRACTION, QUANTITIES, SCHEMES
 
-
 COMPACTION_FRACTIONS = (0.0025, 0.005, 0.01, 0.02, 0.04, 0.08, 0.16)
 """dt fractions (of the scene's contact period) of the compaction study, below the bound."""
 REFERENCE_FRACTION = 0.00125

@@ -5,8 +5,8 @@ import json
 from ...analysis import field, tables
 from ...io import datasets
 from ...pipeline.params import stage_code
-from ...plots.style import drawn_by
 from ...plots.studies import sensitivity as figure
+from ...plots.style import drawn_by
 from .report import markdown
 from .summary import sensitivity_dataset
 

@@ -14,8 +14,8 @@ from ...engine.engine import Engine
 from ...engine.walls import WallSet
 from ...model import generate
 from ...model.mapping import deep_merge
-from ...model.scene import Scene
 from ...model.materials import law_coefficients
+from ...model.scene import Scene
 from ...model.timestep import time_scales
 from ..scenes import explicit_scene
 
