@@ -100,7 +100,7 @@ def _catalog(args):
         print(catalog.format_table(rows))
     else:
         print(f"no granular datasets under {args.results}")
-    for path, message in errors:
+    for _path, message in errors:
         print(f"skipped: {message}", file=sys.stderr)
     if args.write:
         log.info("wrote %s (%d datasets)", os.path.join(args.results, catalog.CATALOG_NAME),

@@ -124,7 +124,8 @@ def lens_quad(r1, r2, d):
     lo, hi = max(-r1, d - r2), min(r1, d + r2)
     if hi <= lo:
         return 0.0
-    f = lambda x: PI * max(0.0, min(r1 * r1 - x * x, r2 * r2 - (x - d) ** 2))
+    def f(x):
+        return PI * max(0.0, min(r1 * r1 - x * x, r2 * r2 - (x - d) ** 2))
     pts = [(d * d + r1 * r1 - r2 * r2) / (2 * d)] if d > 0 else []
     return _quad(f, lo, hi, pts)
 

@@ -29,7 +29,8 @@ def test_case_scene_scales_radii_to_keep_solid_volume():
     assert sc.particles.cell_size == pytest.approx(0.1 * f)
     assert sc.particles.count == 8000 and sc.particles.seed == 3
     assert sc.contact.friction == 0.1 and sc.particles.total_mass == 143.7
-    r3 = lambda p: (p.radius_max ** 4 - p.radius_min ** 4) / (4 * (p.radius_max - p.radius_min))
+    def r3(p):
+        return (p.radius_max ** 4 - p.radius_min ** 4) / (4 * (p.radius_max - p.radius_min))
     assert 8000 * r3(sc.particles) == pytest.approx(1980 * r3(base.particles), rel=1e-12)
     kept = sweep.case_scene(base, {"keep_radii": True}, 0.0, 4000, 1, "y")
     assert kept.particles.radius_min == 0.030 and kept.particles.cell_size == 0.1

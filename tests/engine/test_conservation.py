@@ -47,7 +47,7 @@ def test_momentum_of_colliding_cluster(explicit_scene, sample_run, scheme):
     fresh = new_contacts(set())
     eng, rows = sample_run(sc, 0.15, every=1e-3, probe=lambda e: (*momenta(e), fresh(e), e.ke))
     p = np.array([r[0] for r in rows])
-    l = np.array([r[1] for r in rows])
+    L = np.array([r[1] for r in rows])
     n_contacts = sum(r[2] for r in rows)
     assert n_contacts >= 6                          # the spheres did collide, several times
     assert rows[-1][3] < 0.8 * rows[0][3]           # and damping/friction did work
@@ -61,7 +61,7 @@ def test_momentum_of_colliding_cluster(explicit_scene, sample_run, scheme):
     # Verlet keeps L exactly (x_{n+1} x v_{n+1/2} = x_n x v_{n+1/2}); Gear-5's predictor-corrector
     # does not have L as a discrete invariant: its error is a truncation error (converging with dt)
     l_tol = {"verlet": 1e-12, "gear5": 1e-6}[scheme]
-    assert np.abs(l - l[0]).max() < l_tol * l_scale
+    assert np.abs(L - L[0]).max() < l_tol * l_scale
 
 
 def elastic_energy(e, kn_coef, upper):

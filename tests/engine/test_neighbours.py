@@ -329,7 +329,7 @@ def test_list_valid_until_rebuild_is_asked():
     start, nbr = neighbours.build(ref, radius, skin)
     listed = set(list_pairs(start, nbr))
     vel = np.zeros((n, 3))
-    for trial in range(20):
+    for _trial in range(20):
         step = rng.normal(size=(n, 3))
         step *= (0.5 * skin * rng.uniform(0, 0.999, n) / np.linalg.norm(step, axis=1))[:, None]
         moved = ref + step

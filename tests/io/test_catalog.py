@@ -105,7 +105,7 @@ def test_lineage_of_compaction(made, results):
     assert [r["dataset_id"] for r, _ in chain] == [ids[f] for f in reversed(FILES)]
     assert [r["path"] for r, _ in chain] == [f"sceneA/{f}" for f in reversed(FILES)]
     assert not any(r["missing"] for r, _ in chain)
-    for (row, params), stage in zip(chain, ["compact", "settle", "generate"]):
+    for (_row, params), stage in zip(chain, ["compact", "settle", "generate"]):
         assert params == jsonable(parameters(scene, stage))
     text = catalog.format_lineage(chain)
     for f in FILES:

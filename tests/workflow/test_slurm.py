@@ -32,7 +32,7 @@ from granular.pipeline.plan import plan
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from slurm_cluster import SlurmCluster, Unavailable  # noqa: E402
-from test_workflow import copy_workflow
+from test_workflow import copy_workflow  # noqa: E402
 
 TARGETS = ("results/smoke/smoke_mu0/compaction.nc", "results/smoke/smoke_mu0.3/compaction.nc",
            "results/smoke/smoke_mu0.3/figures/fig4-7_reactions.png")
@@ -294,7 +294,7 @@ def test_workflow_on_slurm_matches_a_local_run(cluster, tmp_path, monkeypatch):
     submitted = re.findall(r"submitted with SLURM jobid (\d+)", output)
     assert sorted(submitted) == sorted(jobs), (submitted, jobs)
     counts = {}
-    for jobid, (r, _) in jobs.items():
+    for _jobid, (r, _) in jobs.items():
         counts[r] = counts.get(r, 0) + 1
     assert counts == {**EXPECTED_JOBS, rule: EXPECTED_JOBS[rule] + 1}, counts
     assert set(records) == set(jobs), (records.keys(), jobs)

@@ -89,7 +89,7 @@ def compaction_rows(scene, state, case_name, schemes=SCHEMES, fractions=COMPACTI
             runs[f] = (dt, actual, (time.perf_counter() - t0, time.process_time() - c0),
                        bound, result)
         ref = refs[scheme] = runs.pop(reference_fraction)[4]
-        for f, (dt, actual, (seconds, cpu), bound, s) in runs.items():
+        for _f, (dt, actual, (seconds, cpu), bound, s) in runs.items():
             errors = compaction_errors(s, ref) if s is not None else {}
             for q in QUANTITIES["compaction"]:
                 rows.append(dict(case=case_name, quantity=q, scheme=scheme, dt_fraction=actual,

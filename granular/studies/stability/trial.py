@@ -100,7 +100,7 @@ def run_too_large(c, folder, factor=FACTOR, escalate=ESCALATE):
         out = os.path.join(folder, f"{c.name}_{k}.nc")
         holder = {}
 
-        def forced():
+        def forced(dt=dt, holder=holder):      # this iteration's dt and holder
             eng = holder["engine"] = c.engine(dt=dt)
             eng.run(c.duration, c.sample_interval or min(0.01, c.duration / 50.0))
             return eng
