@@ -1,5 +1,6 @@
 """Stress field on a grid: cubic-spline interpolation of the representative-sphere stresses
-and the principal stresses and directions (docs/physics.md, "Representative spheres and the field"; paper section 3.3, Figs. 9, 10).
+and the principal stresses and directions (docs/physics.md, "Representative spheres and the
+field"; paper section 3.3, Figs. 9, 10).
 
 Units: stress in Pa, coordinates in m, directions dimensionless (unit vectors).
 
@@ -169,10 +170,11 @@ def grid_for_box(lower, upper, spacing):
 
 
 def field_quantities(field):
-    """The :data:`granular.analysis.quantities.FIELD_QUANTITIES` of a field (a dict of :func:`stress_field`, or
-    ``field.nc``): on the mid-section, the mean of σ_33 (Pa), the slope of its row means
-    against height z (Pa/m, positive where compression grows with depth), its RMS about the
-    row means (Pa) and the mean angle between the σ_1 direction and the vertical (degrees)."""
+    """The :data:`granular.analysis.quantities.FIELD_QUANTITIES` of a field (a dict of
+    :func:`stress_field`, or ``field.nc``): on the mid-section, the mean of σ_33 (Pa), the slope
+    of its row means against height z (Pa/m, positive where compression grows with depth), its
+    RMS about the row means (Pa) and the mean angle between the σ_1 direction and the vertical
+    (degrees)."""
     y = np.asarray(field["y"], dtype=float)
     z = np.asarray(field["z"], dtype=float)
     iy = int(np.argmin(np.abs(y - 0.5 * (y.min() + y.max()))))

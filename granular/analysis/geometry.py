@@ -45,7 +45,8 @@ Functions and formulas (sphere of radius R):
 
     Checks: V3(0, 0, 0) = pi R^3/6, V3(a, b, 0) = V2(a, b)/2 (the same derivation gives back
     REFERENCE's V2 exactly). V3 agrees with REFERENCE's 1-D integral of the slice area, and
-    with nested scipy quadrature, to about 1e-14 relative; tests/analysis/test_geometry.py asserts 1e-9.
+    with nested scipy quadrature, to about 1e-14 relative; tests/analysis/test_geometry.py
+    asserts 1e-9.
   * Negative distances by complements, e.g. V2(-a, b) = cap(R - b) - V2(a, b) and
     V3(-a, b, c) = V2(b, c) - V3(a, b, c). In general the indicator of x > -a is 1 minus the
     indicator of -x > a, and the product over the planes is expanded.

@@ -13,9 +13,9 @@ AXES = "xyz"
 
 
 class Quantity(NamedTuple):
-    """A quantity of the table or the field: its variable ``name``, ``long_name`` and SI ``units`` (the
-    files), its ``symbol``, display ``scale`` and ``unit`` (the Markdown and figures) and
-    where ``paper_reference.nc`` holds the paper's value (``(variable,)``,
+    """A quantity of the table or the field: its variable ``name``, ``long_name`` and SI
+    ``units`` (the files), its ``symbol``, display ``scale`` and ``unit`` (the Markdown and
+    figures) and where ``paper_reference.nc`` holds the paper's value (``(variable,)``,
     ``("stress_eq1", i, j)``, or None where the paper gives none)."""
     name: str
     long_name: str

@@ -3,12 +3,13 @@
 
 Units: m, m^3, Pa; compression negative. For a sphere S of centre C and radius rho:
 
-- ``volume``: S clipped by the walls it crosses (exact, :func:`granular.analysis.geometry.sphere_in_box_volume`).
+- ``volume``: S clipped by the walls it crosses (exact,
+  :func:`granular.analysis.geometry.sphere_in_box_volume`).
 - ``solid_volume``: material inside S with overlaps excluded (PFC's porosity definition,
-  docs/formulas.md, "Exact volumes"): the sum of the exact particle-S intersections (lenses), minus the exact
-  lens of every particle pair and the exact cap of every particle-wall overlap whose contact
-  point lies in S (an overlap counted twice by the intersections is removed once, and the
-  part of a particle pushed through a wall is not material of the box).
+  docs/formulas.md, "Exact volumes"): the sum of the exact particle-S intersections (lenses),
+  minus the exact lens of every particle pair and the exact cap of every particle-wall overlap
+  whose contact point lies in S (an overlap counted twice by the intersections is removed once,
+  and the part of a particle pushed through a wall is not material of the box).
 - ``porosity`` = 1 - solid_volume/volume.
 - ``stress``: measurement-sphere averaging (Potyondy & Cundall 2004, Int. J. Rock Mech. Min.
   Sci. 41, 1329, Eq. 12; Itasca PFC3D "measurement sphere"):
@@ -43,10 +44,12 @@ def lattice_axes(lower, upper, spacing):
 
 def measure(state, centres, radius, lower=None, upper=None):
     """Volume, solid volume, porosity, particle count and stress (Pa) of spheres of radius
-    ``radius`` (m) at ``centres`` (M, 3) in a state (dict as :func:`granular.analysis.stress.eq1` takes).
+    ``radius`` (m) at ``centres`` (M, 3) in a state (dict as
+    :func:`granular.analysis.stress.eq1` takes).
 
-    The box defaults to :func:`granular.analysis.stress.box_bounds` of the state. Returns a dict of
-    arrays: volume (M,), solid_volume (M,), porosity (M,), n_particles (M,), stress (M, 3, 3).
+    The box defaults to :func:`granular.analysis.stress.box_bounds` of the state. Returns a dict
+    of arrays: volume (M,), solid_volume (M,), porosity (M,), n_particles (M,), stress
+    (M, 3, 3).
     """
     if lower is None or upper is None:
         lower, upper = stress.box_bounds(state)

@@ -1,9 +1,10 @@
 """The stress tensor of the assembly from its contact forces (Eq. 1) and its wall reactions (Eq. 2).
 
 Units: Pa, N, m. Compression is negative. A state is the dict of
-:meth:`granular.engine.engine.Engine.full_state` or of :func:`granular.io.datasets.state_from_dataset`
-(contact rows: ``contact_force`` is the force on ``contact_first`` at ``contact_point``; the
-second particle of a pair row receives its negative; a wall row's second is the wall).
+:meth:`granular.engine.engine.Engine.full_state` or of
+:func:`granular.io.datasets.state_from_dataset` (contact rows: ``contact_force`` is the force
+on ``contact_first`` at ``contact_point``; the second particle of a pair row receives its
+negative; a wall row's second is the wall).
 
 Eq. 1, in the particle-centred form of docs/formulas.md ("Averaging identities"):
 

@@ -27,10 +27,11 @@ QUANTITY = {q.name: q for q in QUANTITIES}
 
 
 def quantities(ds, at=1.0):
-    """The quantities (:data:`granular.analysis.quantities.QUANTITIES`) of one ``compaction.nc`` (values at the sample nearest to
-    ``at`` s of compaction, or over the compaction where the name says so), in SI units.
-    Also ``time`` (s) of that sample, ``final_time`` (s) and ``identity_eq1_zz`` (Pa), the
-    whole-box identity of the final state (below)."""
+    """The quantities (:data:`granular.analysis.quantities.QUANTITIES`) of one
+    ``compaction.nc`` (values at the sample nearest to ``at`` s of compaction, or over the
+    compaction where the name says so), in SI units. Also ``time`` (s) of that sample,
+    ``final_time`` (s) and ``identity_eq1_zz`` (Pa), the whole-box identity of the final state
+    (below)."""
     snap = ds.sel(time=at, method="nearest")
     s1, s2 = snap["stress_eq1"].values, snap["stress_eq2"].values
     out = {"time": float(snap["time"])}

@@ -310,10 +310,10 @@ def frictional_rows(i0, i1, p, nl, w, law, hist_dt, update_history, wall_force, 
     (:data:`SERIES_MAX`). The pass is bound by the latency of its square roots and
     divisions, and the rescale's root and division wait on the normal's (they need the
     normal, which needs its own root and division), so the series, which needs neither,
-    shortens that chain (benchmarks/README.md, "Where the frictional step goes"). The rest is the law's own
-    operations, in the plain loop's order, bit for bit: particle i's state is read once
-    per row and its force and torque summed in registers, in the same order as into the
-    arrays (no partner of the row is i itself); the partner and list indices are unsigned
+    shortens that chain (benchmarks/README.md, "Where the frictional step goes"). The rest is
+    the law's own operations, in the plain loop's order, bit for bit: particle i's state is
+    read once per row and its force and torque summed in registers, in the same order as into
+    the arrays (no partner of the row is i itself); the partner and list indices are unsigned
     and the rows start at 0 or later, so no index needs a negative-index correction; the
     largest overlap ratio is only divided out when it may be a new maximum; a wall slot's
     history that is already zero is not written again (most stay zero), while a pair's is

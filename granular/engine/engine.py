@@ -134,7 +134,8 @@ class Engine(Guard):
         self.wallset = wallset
         law = np.array([wall_coefficients(self.scene, lb) for lb in wallset.labels],
                        dtype=float).reshape(nw, 5)
-        self.walls = state.Walls(np.ascontiguousarray(wallset.normal), offset, np.ascontiguousarray(wallset.speed),
+        self.walls = state.Walls(np.ascontiguousarray(wallset.normal), offset,
+                                 np.ascontiguousarray(wallset.speed),
                                  np.ascontiguousarray(wallset.velocity), offset.copy(),
                                  offset.copy(), np.zeros(self.n, dtype=np.int64), xi,
                                  np.zeros((nw, 3)), np.zeros(1), law)

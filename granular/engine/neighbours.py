@@ -9,9 +9,9 @@ kernel checks wall w against particle i only while bit w is set, i.e. when their
 list's reference positions was below the skin: every particle would otherwise test every
 wall (and its history) at every step, while only those near the sides touch one. (The
 frictionless kernel tests every wall: there the test is cheaper than reading the mask.
-benchmarks/README.md, "Wall mask".) The mask stays valid while the particles have moved less than half the skin (the list's
-own test) and each wall less than half the skin since the mask was made (a moving wall
-triggers the rebuild: :func:`walls_moved`).
+benchmarks/README.md, "Wall mask".) The mask stays valid while the particles have moved less
+than half the skin (the list's own test) and each wall less than half the skin since the mask
+was made (a moving wall triggers the rebuild: :func:`walls_moved`).
 
 Layout (compressed rows, sorted): the partners of particle i are ``nl_j[nl_start[i]:
 nl_start[i+1]]`` in increasing order. Sorted rows let :func:`carry_history` hand each

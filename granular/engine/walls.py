@@ -38,7 +38,8 @@ class WallSet:
     @property
     def speed(self):
         """Rate of change of each offset (m/s): ``n . v``."""
-        return np.einsum("wi,wi->w", self.normal, self.velocity) if len(self.labels) else np.zeros(0)
+        return (np.einsum("wi,wi->w", self.normal, self.velocity) if len(self.labels)
+                else np.zeros(0))
 
     @classmethod
     def of_scene(cls, scene):

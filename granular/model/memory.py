@@ -100,7 +100,8 @@ def _slurm_allocation(environ):
     node = re.search(r"\bMinMemoryNode=(\d+)([KMGT]?)\b", out)
     if node:
         return int(node.group(1)) * _SLURM_UNITS[node.group(2)]
-    cpu, cpus = re.search(r"\bMinMemoryCPU=(\d+)([KMGT]?)\b", out), re.search(r"\bNumCPUs=(\d+)", out)
+    cpu, cpus = (re.search(r"\bMinMemoryCPU=(\d+)([KMGT]?)\b", out),
+                 re.search(r"\bNumCPUs=(\d+)", out))
     if cpu and cpus:
         return int(cpu.group(1)) * _SLURM_UNITS[cpu.group(2)] * int(cpus.group(1))
     return None

@@ -88,7 +88,8 @@ class Explicit:
         )
 
     def __hash__(self) -> int:
-        return hash((self.overlap_tolerance, *(getattr(self, k).tobytes() for k in _EXPLICIT_ARRAYS)))
+        return hash((self.overlap_tolerance,
+                     *(getattr(self, k).tobytes() for k in _EXPLICIT_ARRAYS)))
 
 
 @dataclass(frozen=True)
@@ -114,7 +115,8 @@ class Particles:
 
 @dataclass(frozen=True)
 class Material:
-    """Elastic material: density (kg/m^3), youngs_modulus (Pa), poisson_ratio (-), shear_modulus (Pa)."""
+    """Elastic material: density (kg/m^3), youngs_modulus (Pa), poisson_ratio (-),
+    shear_modulus (Pa)."""
 
     density: float
     youngs_modulus: float
@@ -144,7 +146,8 @@ class Box:
     def bound(self, label: str) -> float | None:
         """Coordinate (m) of the plane of wall ``label`` (one of WALL_LABELS), None if unbounded."""
         if label not in WALL_LABELS:
-            raise ValueError(f"unknown wall label {label!r}; expected one of {', '.join(WALL_LABELS)}")
+            raise ValueError(f"unknown wall label {label!r}; "
+                             f"expected one of {', '.join(WALL_LABELS)}")
         return (self.lower if label.endswith("min") else self.upper)["xyz".index(label[0])]
 
 
@@ -189,9 +192,10 @@ class WallMaterial(WallOwn):
 class Integrator:
     """Time integration: scheme 'gear5' or 'verlet'; dt in s or 'auto'; dt_fraction of the
     shortest contact period used when dt is 'auto', None for the scheme's
-    :data:`granular.model.timestep.DEFAULT_DT_FRACTION` (:attr:`auto_fraction`); max_impact_velocity (m/s) for the Hertz
-    auto dt, None = estimated by the engine; skin (m) of the Verlet list at rest
-    (widened up to 3x while particles move fast), None = engine default (0.3 R_max)."""
+    :data:`granular.model.timestep.DEFAULT_DT_FRACTION` (:attr:`auto_fraction`);
+    max_impact_velocity (m/s) for the Hertz auto dt, None = estimated by the engine; skin (m)
+    of the Verlet list at rest (widened up to 3x while particles move fast), None = engine
+    default (0.3 R_max)."""
 
     scheme: str
     dt: float | str
@@ -292,10 +296,12 @@ class Scene:
         The mapping is not modified; tuples and numpy arrays/scalars are accepted as values.
         """
         if not isinstance(mapping, Mapping):
-            raise SceneError(f"scene = {_show(mapping)} is not allowed: a scene must be a mapping of sections")
+            raise SceneError(f"scene = {_show(mapping)} is not allowed: "
+                             "a scene must be a mapping of sections")
         data = _plain(mapping, [])
         validator = _validator()
-        error = jsonschema.exceptions.best_match(validator.iter_errors(data))  # also fills defaults
+        # validating also fills in the defaults
+        error = jsonschema.exceptions.best_match(validator.iter_errors(data))
         if error is not None:
             raise _schema_error(error, validator.schema)
         scene = _build(data)
@@ -320,7 +326,8 @@ class Scene:
         return cls.from_mapping({} if data is None else data)
 
     def to_mapping(self) -> dict[str, Any]:
-        """The fully defaulted scene as plain JSON-serialisable Python (dict, list, float, int, str, None)."""
+        """The fully defaulted scene as plain JSON-serialisable Python (dict, list, float, int,
+        str, None)."""
         return _jsonable(self)
 
     def updated(self, overrides: Mapping[str, Any]) -> Scene:
@@ -331,7 +338,8 @@ class Scene:
         arrays must agree in length.
         """
         if not isinstance(overrides, Mapping):
-            raise SceneError(f"scene overrides = {_show(overrides)} are not allowed: overrides must be a mapping")
+            raise SceneError(f"scene overrides = {_show(overrides)} are not allowed: "
+                             "overrides must be a mapping")
         return Scene.from_mapping(deep_merge(self.to_mapping(), overrides,
                                              replace=(("particles", "explicit"),)))
 
@@ -365,7 +373,8 @@ def _plain(value: Any, path: list) -> Any:
         for k, v in value.items():
             if not isinstance(k, str):
                 where = f"scene key '{_key(path)}'" if path else "the scene"
-                raise SceneError(f"{where} has the key {k!r}, which is not allowed: keys must be strings")
+                raise SceneError(f"{where} has the key {k!r}, which is not allowed: "
+                                 "keys must be strings")
             out[k] = _plain(v, path + [k])
         return out
     if isinstance(value, (np.ndarray, np.generic)):
@@ -390,7 +399,8 @@ def defaults() -> "Scene":
 def _validator() -> jsonschema.protocols.Validator:
     """Draft 2020-12 validator for the scene schema that fills `default:` values in place
     and counts only true ints (not 2.0, not bools) as integers."""
-    text = resources.files("granular.model").joinpath("scene.schema.yaml").read_text(encoding="utf-8")
+    text = (resources.files("granular.model").joinpath("scene.schema.yaml")
+            .read_text(encoding="utf-8"))
     schema = yaml.load(text, Loader=_Loader)
     base = jsonschema.Draft202012Validator
     base.check_schema(schema)
@@ -403,8 +413,10 @@ def _validator() -> jsonschema.protocols.Validator:
                     instance.setdefault(key, copy.deepcopy(sub["default"]))
         yield from check_properties(validator, properties, instance, schema)
 
-    types = base.TYPE_CHECKER.redefine("integer", lambda _, x: isinstance(x, int) and not isinstance(x, bool))
-    cls = jsonschema.validators.extend(base, {"properties": properties_with_defaults}, type_checker=types)
+    types = base.TYPE_CHECKER.redefine(
+        "integer", lambda _, x: isinstance(x, int) and not isinstance(x, bool))
+    cls = jsonschema.validators.extend(base, {"properties": properties_with_defaults},
+                                       type_checker=types)
     return cls(schema)
 
 
@@ -416,10 +428,12 @@ def _schema_error(error: jsonschema.ValidationError, schema: dict) -> SceneError
         close = difflib.get_close_matches(extra, known, n=1)
         hint = f" (did you mean '{close[0]}'?)" if close else ""
         where = f"in '{_key(path)}'" if path else "at the top level"
-        return _fail(path + [extra], error.instance[extra], f"unknown key{hint}; the keys allowed {where} are: {', '.join(known)}")
+        return _fail(path + [extra], error.instance[extra],
+                     f"unknown key{hint}; the keys allowed {where} are: {', '.join(known)}")
     if error.validator == "required":
         missing = next(k for k in error.validator_value if k not in error.instance)
-        return SceneError(f"scene key '{_key(path + [missing])}' is missing: it is required when '{_key(path)}' is given")
+        return SceneError(f"scene key '{_key(path + [missing])}' is missing: "
+                          f"it is required when '{_key(path)}' is given")
     # The rule is the description of the innermost schema on the failing schema path.
     node, allowed = schema, "see granular/model/scene.schema.yaml"
     for part in error.absolute_schema_path:
@@ -450,7 +464,8 @@ def _construct_mapping(loader: _Loader, node: yaml.MappingNode) -> dict:
     seen: set[str] = set()
     for key in keys:
         if key in seen:
-            raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}", node.start_mark)
+            raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}",
+                                                    node.start_mark)
         seen.add(key)
     return loader.construct_mapping(node, deep=True)
 
@@ -467,7 +482,8 @@ def _opt(value: Any) -> float | None:
 
 def _build(d: dict) -> Scene:
     """Scene from a schema-valid, defaulted plain mapping."""
-    p, m, c, b, i, s, k = (d[x] for x in ("particles", "material", "contact", "box", "integrator", "settle", "compact"))
+    p, m, c, b, i, s, k = (d[x] for x in ("particles", "material", "contact", "box", "integrator",
+                                          "settle", "compact"))
     return Scene(
         name=d["name"],
         particles=Particles(
@@ -500,8 +516,10 @@ def _build(d: dict) -> Scene:
             snapshot_times=tuple(map(float, s["snapshot_times"])),
             energy=s["energy"],
         ),
-        compact=Compact(k["wall"], float(k["velocity"]), float(k["duration"]), float(k["sample_interval"])),
-        guard=Guard(float(d["guard"]["max_overlap_fraction"]), _opt(d["guard"]["max_energy_jump"])),
+        compact=Compact(k["wall"], float(k["velocity"]), float(k["duration"]),
+                        float(k["sample_interval"])),
+        guard=Guard(float(d["guard"]["max_overlap_fraction"]),
+                    _opt(d["guard"]["max_energy_jump"])),
         checkpoint=Checkpoint(_opt(d["checkpoint"]["interval"])),
     )
 
@@ -527,7 +545,9 @@ def _explicit(d: dict) -> Explicit:
     def sized(key: str, shape: tuple, value: Any) -> np.ndarray:
         arr = np.array(value, dtype=np.float64).reshape(shape)  # empty list -> (0, 3)
         if len(arr) != n:
-            raise _fail(f"particles.explicit.{key}", value, f"it has {len(arr)} entries but particles.explicit.position has {n}; give one per particle")
+            raise _fail(f"particles.explicit.{key}", value,
+                        f"it has {len(arr)} entries but particles.explicit.position has {n}; "
+                        "give one per particle")
         arr.flags.writeable = False
         return arr
 
@@ -537,7 +557,8 @@ def _explicit(d: dict) -> Explicit:
         position=position,
         velocity=sized("velocity", (-1, 3), d.get("velocity", np.zeros((n, 3)))),
         radius=sized("radius", (-1,), r if isinstance(r, list) else [r] * n),
-        angular_velocity=sized("angular_velocity", (-1, 3), d.get("angular_velocity", np.zeros((n, 3)))),
+        angular_velocity=sized("angular_velocity", (-1, 3),
+                               d.get("angular_velocity", np.zeros((n, 3)))),
         overlap_tolerance=float(d["overlap_tolerance"]),
     )
 
@@ -546,36 +567,53 @@ def _check(scene: Scene) -> None:
     """Physical cross-checks that the schema cannot express."""
     p, b, st, co = scene.particles, scene.box, scene.settle, scene.compact
     if p.radius_max < p.radius_min:
-        raise _fail("particles.radius_max", p.radius_max, f"it must be >= particles.radius_min = {p.radius_min}")
+        raise _fail("particles.radius_max", p.radius_max,
+                    f"it must be >= particles.radius_min = {p.radius_min}")
     for a, axis in enumerate("xyz"):
         lo, hi = b.lower[a], b.upper[a]
         if lo is not None and hi is not None and not lo < hi:
-            raise _fail(f"box.upper[{a}]", hi, f"the {axis} upper bound must exceed box.lower[{a}] = {lo}")
+            raise _fail(f"box.upper[{a}]", hi,
+                        f"the {axis} upper bound must exceed box.lower[{a}] = {lo}")
     for wall in b.walls:
         if b.bound(wall) is None:
             side = "box.lower" if wall.endswith("min") else "box.upper"
-            raise _fail("box.walls", list(b.walls), f"wall '{wall}' needs a bound, but {side}[{'xyz'.index(wall[0])}] is null (unbounded)")
+            raise _fail("box.walls", list(b.walls),
+                        f"wall '{wall}' needs a bound, but {side}[{'xyz'.index(wall[0])}] is null "
+                        "(unbounded)")
     if p.explicit is None:
         if p.cell_size < 2 * p.radius_max:
-            raise _fail("particles.cell_size", p.cell_size, f"it must be >= 2 * particles.radius_max = {2 * p.radius_max}, else generated particles overlap")
+            raise _fail("particles.cell_size", p.cell_size,
+                        f"it must be >= 2 * particles.radius_max = {2 * p.radius_max}, "
+                        "else generated particles overlap")
         for a, axis in ((0, "x"), (1, "y")):
             lo, hi = b.lower[a], b.upper[a]
             if lo is None or hi is None:
                 key = "box.lower" if lo is None else "box.upper"
-                raise _fail(f"{key}[{a}]", None, f"generated particles (particles.explicit is null) need the {axis} axis bounded on both sides for the cell grid")
+                raise _fail(f"{key}[{a}]", None,
+                            f"generated particles (particles.explicit is null) need the {axis} "
+                            "axis bounded on both sides for the cell grid")
             if not math.isfinite((hi - lo) / p.cell_size):
-                raise _fail(f"box.upper[{a}]", hi, f"the cell grid along {axis} overflows: box.upper[{a}] - box.lower[{a}] = {hi - lo} m over particles.cell_size = {p.cell_size} m is not a finite number of cells")
-            if math.floor((hi - lo) / p.cell_size + 1e-9) < 1:  # same rounding as generate.grid_centres
-                raise _fail("particles.cell_size", p.cell_size, f"the cell grid needs at least one cell along {axis}, but box.upper[{a}] - box.lower[{a}] = {hi - lo} m")
+                raise _fail(f"box.upper[{a}]", hi,
+                            f"the cell grid along {axis} overflows: box.upper[{a}] - "
+                            f"box.lower[{a}] = {hi - lo} m over particles.cell_size = "
+                            f"{p.cell_size} m is not a finite number of cells")
+            # same rounding as generate.grid_centres
+            if math.floor((hi - lo) / p.cell_size + 1e-9) < 1:
+                raise _fail("particles.cell_size", p.cell_size,
+                            f"the cell grid needs at least one cell along {axis}, but "
+                            f"box.upper[{a}] - box.lower[{a}] = {hi - lo} m")
     else:
         _check_explicit(p.explicit, b)
     if st.sample_interval > st.window:
-        raise _fail("settle.sample_interval", st.sample_interval, f"it must be <= settle.window = {st.window}")
+        raise _fail("settle.sample_interval", st.sample_interval,
+                    f"it must be <= settle.window = {st.window}")
     for j, t in enumerate(st.snapshot_times):
         if t > st.max_time:
-            raise _fail(f"settle.snapshot_times[{j}]", t, f"snapshot times must be <= settle.max_time = {st.max_time}")
+            raise _fail(f"settle.snapshot_times[{j}]", t,
+                        f"snapshot times must be <= settle.max_time = {st.max_time}")
     if co.sample_interval > co.duration:
-        raise _fail("compact.sample_interval", co.sample_interval, f"it must be <= compact.duration = {co.duration}")
+        raise _fail("compact.sample_interval", co.sample_interval,
+                    f"it must be <= compact.duration = {co.duration}")
     _check_wall_material(scene)
 
 
@@ -589,10 +627,15 @@ def _check_wall_material(scene: Scene) -> None:
     for where, m, rigid, said in levels:
         for k in ("youngs_modulus", "poisson_ratio", "shear_modulus"):
             if rigid and getattr(m, k) is not None:
-                raise _fail(f"{where}.{k}", getattr(m, k), f"a rigid wall ({said}.rigid: true) does not deform and takes no {k}; give one or set {where}.rigid: false")
+                raise _fail(f"{where}.{k}", getattr(m, k),
+                            f"a rigid wall ({said}.rigid: true) does not deform and takes no "
+                            f"{k}; give one or set {where}.rigid: false")
     for lb in WALL_LABELS:
         if getattr(wm.per_wall, lb) is not None and lb not in scene.wall_labels:
-            raise _fail(f"wall_material.per_wall.{lb}", _jsonable(getattr(wm.per_wall, lb)), f"the scene has no wall {lb}: its walls are box.walls = {list(scene.box.walls)} and the compacting wall compact.wall = {scene.compact.wall!r}")
+            raise _fail(f"wall_material.per_wall.{lb}", _jsonable(getattr(wm.per_wall, lb)),
+                        f"the scene has no wall {lb}: its walls are box.walls = "
+                        f"{list(scene.box.walls)} and the compacting wall compact.wall = "
+                        f"{scene.compact.wall!r}")
 
 
 def _check_explicit(ex: Explicit, box: Box) -> None:
@@ -613,7 +656,8 @@ def _check_explicit(ex: Explicit, box: Box) -> None:
             raise _fail(
                 f"particles.explicit.position[{i[q]}]", pos[i[q]],
                 f"particles {i[q]} and {j[q]} overlap by {overlap[q]:.6g} m, more than "
-                f"overlap_tolerance * smaller radius = {tol:g} * {min(r[i[q]], r[j[q]]):g} m = {allowed[q]:.6g} m",
+                f"overlap_tolerance * smaller radius = {tol:g} * {min(r[i[q]], r[j[q]]):g} m = "
+                f"{allowed[q]:.6g} m",
             )
     for wall in box.walls:
         a, plane = "xyz".index(wall[0]), box.bound(wall)
@@ -624,7 +668,8 @@ def _check_explicit(ex: Explicit, box: Box) -> None:
             q = bad[0]
             raise _fail(
                 f"particles.explicit.position[{q}]", pos[q],
-                f"particle {q} (radius {r[q]:g} m) penetrates wall '{wall}' at {wall[0]} = {plane} by {depth[q]:.6g} m, "
+                f"particle {q} (radius {r[q]:g} m) penetrates wall '{wall}' at {wall[0]} = "
+                f"{plane} by {depth[q]:.6g} m, "
                 f"more than overlap_tolerance * radius = {tol * r[q]:.6g} m",
             )
 

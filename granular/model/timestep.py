@@ -1,11 +1,11 @@
 """Contact time scales, the ``auto`` time step and the stability bound of each integrator.
 
-Units: SI (s, m, kg, N/m). Stiffnesses are those of the contact law in :mod:`granular.engine.contact`:
-``k_n = kn R_ij`` (Hooke), ``dF/dh = 1.5 kn sqrt(R_ij h)`` (Hertz), and the tangential
-``k_t = kt sqrt(R_ij h)``, with ``kn``, ``kt`` of the contact's two materials
-(:mod:`granular.model.materials`; docs/physics.md, "Contact law"). Every kind of contact a
-scene has (particle-particle, and particle-wall for each wall) is checked, so a stiffer wall,
-a rigid one above all, may set the step.
+Units: SI (s, m, kg, N/m). Stiffnesses are those of the contact law in
+:mod:`granular.engine.contact`: ``k_n = kn R_ij`` (Hooke), ``dF/dh = 1.5 kn sqrt(R_ij h)``
+(Hertz), and the tangential ``k_t = kt sqrt(R_ij h)``, with ``kn``, ``kt`` of the contact's two
+materials (:mod:`granular.model.materials`; docs/physics.md, "Contact law"). Every kind of
+contact a scene has (particle-particle, and particle-wall for each wall) is checked, so a
+stiffer wall, a rigid one above all, may set the step.
 
 The stability bound is derived, not quoted: for each contact mode (normal; tangential with the
 sphere's rolling inertia) the one-step map of the scheme applied to ``x'' = -w^2 x - 2 zeta w x'``
@@ -31,7 +31,8 @@ import numpy as np
 from .materials import describe_wall, pair_coefficients, wall_coefficients
 
 GEAR5_CORRECTOR = (3.0 / 16.0, 251.0 / 360.0, 1.0, 11.0 / 18.0, 1.0 / 6.0, 1.0 / 60.0)
-"""Gear's corrector for a 2nd-order equation with velocity-dependent forces (Allen & Tildesley, App. E)."""
+"""Gear's corrector for a 2nd-order equation with velocity-dependent forces (Allen & Tildesley,
+App. E)."""
 
 
 COORDINATION = 6

@@ -213,8 +213,9 @@ class Plan:
 @dataclass
 class Sensitivity:
     """The sensitivity study's runs: ``scenes`` (named scenes), ``seeds`` (how many of the
-    first seeds of their ensembles each variant runs), ``variants`` (name -> its scene overrides), ``radii`` (representative-
-    sphere radii, m) and ``members`` (variant -> scene -> ``{seed: key}``)."""
+    first seeds of their ensembles each variant runs), ``variants`` (name -> its scene
+    overrides), ``radii`` (representative-sphere radii, m) and ``members`` (variant -> scene ->
+    ``{seed: key}``)."""
     scenes: list
     seeds: int
     variants: dict
@@ -260,7 +261,8 @@ def _sensitivity(p, config):
                               f"{v['name']!r} is not allowed: variant names must be unique "
                               f"and not 'baseline'")
         seen.add(v["name"])
-    study = Sensitivity(list(names), spec["seeds"], {v["name"]: v["scene"] for v in spec["variants"]},
+    study = Sensitivity(list(names), spec["seeds"],
+                        {v["name"]: v["scene"] for v in spec["variants"]},
                         list(spec["sphere_radii"]))
     for name in names:
         have = len(p.members[name])

@@ -174,7 +174,8 @@ STAGES = {s.key: s for s in _STAGES}
 
 STAGE_CODE = {k: s.entry for k, s in STAGES.items()}
 """The code of each stage, by its entry points: what its fingerprint follows
-(:mod:`granular.io.provenance`). A paper figure's is :func:`granular.pipeline.params.figure_code`'s."""
+(:mod:`granular.io.provenance`). A paper figure's is
+:func:`granular.pipeline.params.figure_code`'s."""
 
 STAGE_SECTIONS = {k: s.sections for k, s in STAGES.items() if s.sections}
 """The scene sections a stage's parameters hold (its dataset id hashes them)."""

@@ -78,7 +78,8 @@ def error_vs_runtime(summary, out):
     fits = fit_index(summary)
     roundoff = float(summary.attrs["roundoff"])
     case, qty, sch = (summary[k].values.astype(str) for k in ("case", "quantity", "scheme"))
-    frac, err, rt, stable = (summary[k].values for k in ("dt_fraction", "error", "run_time", "stable"))
+    frac, err, rt, stable = (summary[k].values
+                             for k in ("dt_fraction", "error", "run_time", "stable"))
     target = float(summary.attrs["target_accuracy"])
     defaults = _defaults(summary)
     with plt.rc_context(F.STYLE):
@@ -136,7 +137,8 @@ def error_vs_runtime(summary, out):
                 "single-contact stability bound.\n\n"
                 "solid, filled: Gear-5; dashed, open: Verlet.\n"
                 "p = Gear-5 | Verlet: observed order, slope\n"
-                f"of log error against log dt for dt/t_c <= {summary.attrs['fit_max_fraction']:g};\n"
+                "of log error against log dt for dt/t_c <= "
+                f"{summary.attrs['fit_max_fraction']:g};\n"
                 "exact: round-off only.\n"
                 "ringed: the default dt/t_c (" + ", ".join(
                     f"{SCHEME_LABELS.get(k, k)} {v:g}" for k, v in defaults.items()) + ").\n"

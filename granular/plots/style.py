@@ -1,4 +1,5 @@
-"""The house style of the figures and their writing (docs/physics.md, "Figures and the paper's values").
+"""The house style of the figures and their writing (docs/physics.md, "Figures and the paper's
+values").
 
 Style: the non-interactive Agg backend; sized for one journal column (:data:`FIGSIZE`: 3.5 in
 wide, 2-D plots 2.6-3.0 in high, 3-D views up to 4.5 in; the two mid-sections, whose equal

@@ -26,7 +26,8 @@ def hooke_theory(material, m_ij, r_ij, gamma_n):
 
 
 def hertz_theory(material, m_ij, r_ij, v):
-    """``(h_max, t_c exact, t_c of the 2.87 formula of docs/formulas.md, "Analytic impacts")`` of an undamped Hertz impact."""
+    """``(h_max, t_c exact, t_c of the 2.87 formula of docs/formulas.md, "Analytic impacts")``
+    of an undamped Hertz impact."""
     from scipy.integrate import quad
     e_star = material.youngs_modulus / (2.0 * (1.0 - material.poisson_ratio ** 2))
     h_max = (15.0 * m_ij * v ** 2 / (16.0 * e_star * math.sqrt(r_ij))) ** 0.4

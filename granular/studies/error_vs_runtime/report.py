@@ -35,8 +35,9 @@ def markdown(summary):
         f"each scheme's default dt_fraction ("
         + ", ".join(f"{SCHEME_LABELS.get(k, k)} {v:g}" for k, v in defaults.items()) + ").",
         "",
-        f"| case | quantity | scheme | order p | error at the default | run time at the default (s) "
-        f"| CPU time (s) | largest dt_fraction within {100 * target:g} % (tested) "
+        f"| case | quantity | scheme | order p | error at the default "
+        f"| run time at the default (s) | CPU time (s) "
+        f"| largest dt_fraction within {100 * target:g} % (tested) "
         f"| same, from fit | largest stable dt_fraction |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
@@ -73,7 +74,8 @@ def markdown(summary):
     if unstable:
         lines += ["", "Runs the guard stopped (unstable below the single-contact bound: a dense "
                       "packing lowers it):"]
-        lines += [f"- {c}, {SCHEME_LABELS.get(s, s)}, dt_fraction = {f:.4g}" for c, s, f in unstable]
+        lines += [f"- {c}, {SCHEME_LABELS.get(s, s)}, dt_fraction = {f:.4g}"
+                  for c, s, f in unstable]
     if "spread_case" in summary.coords:
         lines += _spread(summary, case, qty, sch)
     if "reference_difference" in summary:

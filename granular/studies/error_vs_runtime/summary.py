@@ -108,7 +108,8 @@ def summarise(datasets_in, target=TARGET, defaults=None):
         fit_f = (float(np.exp((np.log(target) - logc) / p)) if np.isfinite(p) and p > 0
                  else np.nan)
         fits.append(dict(fit_case=key[0], fit_quantity=key[1], fit_scheme=key[2], order=p,
-                         order_points=n, error_at_default=_loglog_at(f[st], e[st], defaults[key[2]]),
+                         order_points=n,
+                         error_at_default=_loglog_at(f[st], e[st], defaults[key[2]]),
                          fraction_within_target=within, fraction_from_fit=fit_f,
                          largest_stable_fraction=float(f[st].max()) if st.any() else np.nan,
                          exact_to_roundoff=int(bool(st.any()) and bool(np.all(e[st] <= ROUNDOFF)))))

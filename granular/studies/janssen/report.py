@@ -91,7 +91,8 @@ def markdown(ds):
         lines.append(
             f"- μ_w = {mu:g}, bottom lowered: the tallest column "
             f"({v['nominal_height'][c]:g} D) holds {m / v['saturation_mass'][i]:.2f} saturation "
-            f"masses, and its bottom carries {app:.1f} kg, {100 * app / v['saturation_mass'][i]:.0f} % "
+            f"masses, and its bottom carries {app:.1f} kg, "
+            f"{100 * app / v['saturation_mass'][i]:.0f} % "
             f"of m_s = {v['saturation_mass'][i]:.1f} kg and {100 * app / m:.0f} % of its fill.")
     for state in states:
         spread, z = k_drift(ds, state)

@@ -19,11 +19,12 @@ For every case (:func:`cases`):
     it names the bound (``stability bound`` and its value).
 ``forced``
     the same dt forced past the check (``Engine(scene, particles, dt=...)``), run as a
-    workflow stage runs: through :func:`granular.pipeline.simulation.guarded`, which on a guard stop keeps
-    the last good state in ``<out>.lastgood.nc`` and writes no output. Recorded: whether the
-    guard stopped it, which guard (energy jump, overlap, non-finite), when, the message (it
-    names the time, the particle, the overlap or energy jump and a suggested dt), that no
-    output file was written, and that the kept state reads back with finite values only.
+    workflow stage runs: through :func:`granular.pipeline.simulation.guarded`, which on a guard
+    stop keeps the last good state in ``<out>.lastgood.nc`` and writes no output. Recorded:
+    whether the guard stopped it, which guard (energy jump, overlap, non-finite), when, the
+    message (it names the time, the particle, the overlap or energy jump and a suggested dt),
+    that no output file was written, and that the kept state reads back with finite values
+    only.
 
 The deep column (:func:`deep_column_case`, N = 20 000 by default) settles for a short time
 only (its N and duration are parameters); its largest overlap is where the weight of the

@@ -17,7 +17,8 @@ def suite_dataset(records, factor=FACTOR):
         values = [r.get(k, "" if isinstance(records[0].get(k), str) else math.nan)
                   for r in records]
         is_str = any(isinstance(v, str) for v in values)
-        arr = np.array([str(v) for v in values], dtype=object) if is_str else np.array(values, float)
+        arr = (np.array([str(v) for v in values], dtype=object) if is_str
+               else np.array(values, float))
         data[k] = variable(k, arr, dataset="stability")
     ds = xr.Dataset(data, coords={"case": np.array([r["case"] for r in records], dtype=object)})
     ds.attrs["too_large_factor"] = factor
