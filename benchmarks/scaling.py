@@ -131,7 +131,8 @@ def tile(state, nx, ny):
             last = (nx - 1, ny - 1, 0)[axis]
             outer = (axis == 2 or (physical.endswith("min") and index == 0)
                      or (physical.endswith("max") and index == last))
-            label[-1 - WALL_LABELS.index(lb)] = (-1 - WALL_LABELS.index(physical)) if outer else None
+            label[-1 - WALL_LABELS.index(lb)] = ((-1 - WALL_LABELS.index(physical)) if outer
+                                                 else None)
         new_second = np.array([s + c * n0 if s >= 0 else (label[s] if label[s] is not None else 0)
                                for s in second], dtype=np.int64)
         keep = pair | np.array([s < 0 and label[s] is not None for s in second], dtype=bool)

@@ -85,7 +85,8 @@ t = time.perf_counter()
 for _ in range(repeats):
     f(*args)
 s = time.perf_counter() - t
-print(json.dumps({"packed_sqrt": "vsqrtpd" in asm, "ns_per_contact": round(s / repeats / m * 1e9, 2)}))
+print(json.dumps({"packed_sqrt": "vsqrtpd" in asm,
+                  "ns_per_contact": round(s / repeats / m * 1e9, 2)}))
 """
 
 LOOPS = ("buffers", "gather", "gather_own_buffers")

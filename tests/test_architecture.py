@@ -134,7 +134,8 @@ def test_an_analysis_or_figure_job_loads_no_numba():
     """What a rule script of the analysis and figure stages imports, in a fresh interpreter:
     numba and the engine stay out of the process."""
     code = ("import sys\n"
-            "import granular.pipeline.postprocess, granular.pipeline.figures, granular.pipeline.logs\n"
+            "import granular.pipeline.postprocess, granular.pipeline.figures, "
+            "granular.pipeline.logs\n"
             "import granular.io.paraview, granular.io.catalog\n"
             "bad = sorted(m for m in sys.modules if m.split('.')[0] == 'numba'\n"
             "             or m.startswith('granular.engine'))\n"

@@ -93,7 +93,8 @@ def test_console_script(tmp_path, scene_file):
 
 @pytest.mark.parametrize("stage", ["generate", "settle"])
 def test_bad_key_exits_2_naming_it(tmp_path, capsys, stage):
-    """A scene with poisson_ratio 0.7 exits 2, names the key on stderr and in the log, writes nothing."""
+    """A scene with poisson_ratio 0.7 exits 2, names the key on stderr and in the log, writes
+    nothing."""
     bad = write_scene(tmp_path / "bad.yaml", material={"poisson_ratio": 0.7})
     out, logfile = tmp_path / "out.nc", tmp_path / "run.log"
     assert run(bad, "--stage", stage, "--out", out, "--log", logfile) == 2
@@ -234,7 +235,8 @@ def test_invalid_yaml_exits_2_naming_it(tmp_path, capsys):
 
 
 def test_consecutive_runs_keep_their_logs_apart(tmp_path, scene_file):
-    """Two in-process runs with different --log files: the first log gets nothing from the second."""
+    """Two in-process runs with different --log files: the first log gets nothing from the
+    second."""
     log_a, log_b = tmp_path / "a.log", tmp_path / "b.log"
     assert run(scene_file, "--stage", "generate", "--out", tmp_path / "a.nc", "--log", log_a) == 0
     text_a = log_a.read_text()

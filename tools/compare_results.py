@@ -110,7 +110,8 @@ def compare(old, new, timings=TIMINGS, ignore=()):
         else:
             lines.append(f"same  {rel}")
     n = len(a & b)
-    lines.append(f"{n} files in both, {n - sum(1 for line in lines if line.startswith('DIFFERENT'))} "
+    lines.append(f"{n} files in both, "
+                 f"{n - sum(1 for line in lines if line.startswith('DIFFERENT'))} "
                  f"the same (measured run times apart), {bad} different or in one folder only")
     return lines, bad
 

@@ -55,7 +55,8 @@ def test_particle_cut_by_the_measurement_sphere_counts_its_lens():
     r, big, d = 0.03, 0.1, 0.11
     st = _state([[d, 0, 0]], r)
     m = spheres.measure(st, [[0, 0, 0]], big, [-1, -1, -1], [1, 1, 1])
-    lens = math.pi * (r + big - d) ** 2 * (d * d + 2 * d * (r + big) - 3 * (big - r) ** 2) / (12 * d)
+    lens = (math.pi * (r + big - d) ** 2 * (d * d + 2 * d * (r + big) - 3 * (big - r) ** 2)
+            / (12 * d))
     assert m["solid_volume"][0] == pytest.approx(lens, rel=1e-12)
     assert m["n_particles"][0] == 0          # its centre is outside
 

@@ -1,9 +1,9 @@
 """Single contacts against closed forms: damped Hooke and undamped Hertz impacts, a sphere
 resting on the floor, and a sphere sliding into rolling on a frictional floor.
 
-Every expected value is computed here from the law of docs/physics.md ("Contact law") and the formulas
-of docs/formulas.md ("Analytic impacts"), from the scene's material constants; nothing is copied
-from a run.
+Every expected value is computed here from the law of docs/physics.md ("Contact law") and the
+formulas of docs/formulas.md ("Analytic impacts"), from the scene's material constants; nothing
+is copied from a run.
 """
 
 import math
@@ -103,7 +103,8 @@ def hertz_impact(explicit_scene, sample_run, scheme, target, dt=None):
 @pytest.mark.parametrize("target", ["pair", "wall"])
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_undamped_hertz_impact(explicit_scene, sample_run, scheme, target):
-    """Hertz: h_max = (15 m* v^2/(16 E* sqrt R*))^0.4, t_c ~ 2.87 (m*^2/(R* E*^2 v))^0.2, v out = v in."""
+    """Hertz: h_max = (15 m* v^2/(16 E* sqrt R*))^0.4, t_c ~ 2.87 (m*^2/(R* E*^2 v))^0.2,
+    v out = v in."""
     sc, m_ij, r_ij, t, h, vn = hertz_impact(explicit_scene, sample_run, scheme, target)
     h_max, t_c, t_c_287 = hertz_theory(sc.material, m_ij, r_ij, SPEED)
     t_on, t_off = contact_times(t, h)
@@ -171,8 +172,9 @@ def test_sliding_sphere_starts_rolling(explicit_scene, sample_run, scheme):
                         integrator={"scheme": scheme})
     assert sphere_mass(sc.material, R) == pytest.approx(m, rel=1e-12)
     _, rows = sample_run(sc, 0.4, every=1e-3,
-                         probe=lambda e: (e.time, e.particles.vel[0].copy(), e.particles.omega[0].copy(),
-                                          e.particles.pos[0, 2], e.wall_forces()[4].copy()))
+                         probe=lambda e: (e.time, e.particles.vel[0].copy(),
+                                          e.particles.omega[0].copy(), e.particles.pos[0, 2],
+                                          e.wall_forces()[4].copy()))
     t = np.array([r[0] for r in rows])
     v = np.array([r[1] for r in rows])
     w = np.array([r[2] for r in rows])
@@ -227,9 +229,11 @@ def test_gear5_derivatives_after_a_bounce_never_go_subnormal(explicit_scene, sam
                         integrator={"scheme": "gear5", "dt": "auto"})
 
     def probe(e):
-        d = np.concatenate([getattr(e.particles, k).ravel() for k in ("d3", "d4", "d5", "o3", "o4", "o5")])
+        d = np.concatenate([getattr(e.particles, k).ravel()
+                            for k in ("d3", "d4", "d5", "o3", "o4", "o5")])
         tiny = int(np.count_nonzero((d != 0.0) & (np.abs(d) < SMALLEST_NORMAL)))
-        return e.time, e.particles.pos[0].copy(), e.particles.vel[0].copy(), e.particles.omega[0].copy(), tiny
+        return (e.time, e.particles.pos[0].copy(), e.particles.vel[0].copy(),
+                e.particles.omega[0].copy(), tiny)
 
     eng, out = sample_run(sc, 2.0, every=None, probe=probe)
     t = np.array([o[0] for o in out])

@@ -28,7 +28,8 @@ def list_pairs(start, nbr):
 
 
 def check_layout(start, nbr, n):
-    """Compressed-row invariants: int64, start[0] = 0, start[-1] = len(nbr), rows strictly increasing, j > i."""
+    """Compressed-row invariants: int64, start[0] = 0, start[-1] = len(nbr), rows strictly
+    increasing, j > i."""
     assert start.dtype == np.int64 and nbr.dtype == np.int64
     assert start.shape == (n + 1,)
     assert start[0] == 0 and start[-1] == len(nbr)
@@ -354,14 +355,16 @@ def run_frictional(skin, duration=0.5, interval=0.02):
     frames = []
 
     def sample(e):
-        frames.append((e.particles.pos.copy(), e.particles.vel.copy(), e.particles.omega.copy(), e.wall_forces()))
+        frames.append((e.particles.pos.copy(), e.particles.vel.copy(), e.particles.omega.copy(),
+                       e.wall_forces()))
 
     eng.run(duration, interval, sample)
     return eng, frames
 
 
 def test_tangential_history_survives_rebuilds():
-    """A frictional packing with a tiny skin (rebuilt very often) follows the trajectory of a large skin."""
+    """A frictional packing with a tiny skin (rebuilt very often) follows the trajectory of a
+    large skin."""
     small, frames_small = run_frictional(0.0005)
     large, frames_large = run_frictional(0.05)
     assert small.dt == large.dt

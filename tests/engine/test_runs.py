@@ -116,14 +116,16 @@ def test_opposite_lateral_walls_balance_frictionless(settled0):
     w = weight(settled0.state)
     for lo, hi, axis in ((0, 1, 0), (2, 3, 1)):
         f_lo, f_hi = wf[lo, axis], wf[hi, axis]
-        assert f_lo < -0.01 * w and f_hi > 0.01 * w, (WALL_LABELS[lo], f_lo, f_hi)  # pushed outwards
+        # pushed outwards
+        assert f_lo < -0.01 * w and f_hi > 0.01 * w, (WALL_LABELS[lo], f_lo, f_hi)
         assert abs(f_lo + f_hi) < 0.01 * max(abs(f_lo), abs(f_hi)), (f_lo, f_hi)
         other = [a for a in range(3) if a != axis]
         np.testing.assert_array_equal(wf[[lo, hi]][:, other], 0.0)   # frictionless: normal only
 
 
 def test_walls_carry_the_weight_with_friction(settled3):
-    """mu = 0.3: floor plus the lateral walls' vertical forces sum to minus the weight; x, y balance."""
+    """mu = 0.3: floor plus the lateral walls' vertical forces sum to minus the weight; x, y
+    balance."""
     wf = settled3.state["wall_force"]
     w = weight(settled3.state)
     assert abs(wf[:5, 2].sum() + w) < 0.005 * w, (wf[:5, 2], -w)
@@ -184,7 +186,8 @@ def test_same_seed_bit_identical(settled0, scene0):
 
 
 def test_frictionless_kernel_equals_general_kernel_at_mu0(scene0):
-    """mu = 0: the frictionless path and the general (frictional) path give identical trajectories."""
+    """mu = 0: the frictionless path and the general (frictional) path give identical
+    trajectories."""
     p = generate.particles(scene0)
     plain = Engine(scene0, p)
     forced = Engine(scene0, p)
@@ -196,7 +199,8 @@ def test_frictionless_kernel_equals_general_kernel_at_mu0(scene0):
     frames = {id(plain): [], id(forced): []}
 
     def sample(e):
-        frames[id(e)].append((e.particles.pos.copy(), e.particles.vel.copy(), e.wall_forces(), e.ke))
+        frames[id(e)].append((e.particles.pos.copy(), e.particles.vel.copy(), e.wall_forces(),
+                              e.ke))
 
     plain.run(0.6, 0.05, sample)
     forced.run(0.6, 0.05, sample)
@@ -217,7 +221,8 @@ def test_frictionless_kernel_equals_general_kernel_at_mu0(scene0):
 
 
 def test_settle_error_when_max_time_too_short():
-    """max_time too short raises SettleError naming settle.max_time and the threshold, with the last state."""
+    """max_time too short raises SettleError naming settle.max_time and the threshold, with the
+    last state."""
     scene = make_scene(0.0, settle={"max_time": 0.05, "snapshot_times": []})
     with pytest.raises(SettleError) as info:
         runs.settle(scene)
@@ -283,7 +288,8 @@ def test_top_wall_starts_touching_the_highest_particle(compacted, settled0):
 
 
 def test_top_wall_moves_at_the_compaction_velocity(compacted, settled0, scene0):
-    """z(t) = z0 + v t at every sample; the other walls stay where they were; the run lasts `duration`."""
+    """z(t) = z0 + v t at every sample; the other walls stay where they were; the run lasts
+    `duration`."""
     c = scene0.compact
     t, z = compacted.time, compacted.wall_position[:, TOP]
     z0 = (settled0.state["position"][:, 2] + settled0.state["radius"]).max()
@@ -298,7 +304,8 @@ def test_top_wall_moves_at_the_compaction_velocity(compacted, settled0, scene0):
 
 
 def test_vertical_strain_equals_wall_travel_over_height(scene0, settled0, tmp_path):
-    """compaction.nc: vertical_strain(t) = v t / H0 with H0 the initial top wall height; at the end v duration / H0."""
+    """compaction.nc: vertical_strain(t) = v t / H0 with H0 the initial top wall height; at the
+    end v duration / H0."""
     settled = tmp_path / "settled.nc"
     datasets.write(datasets.settle_dataset(settled0), settled, "settle",
                    parameters(scene0, "settle"))

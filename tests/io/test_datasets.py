@@ -1,6 +1,6 @@
-"""Tests for granular.io.datasets: the dataset contract of docs/datasets.md (variables, dims, attributes,
-provenance), atomic writes, refusals of damaged or foreign files, state round trips and the
-sign convention of contact rows."""
+"""Tests for granular.io.datasets: the dataset contract of docs/datasets.md (variables, dims,
+attributes, provenance), atomic writes, refusals of damaged or foreign files, state round trips
+and the sign convention of contact rows."""
 
 import json
 import os
@@ -184,7 +184,8 @@ def test_compaction_file_wall_series(files, scene):
 
 @pytest.mark.parametrize("which", ["initial", "settled", "compaction"])
 def test_global_attributes(files, which, scene):
-    """Every file carries Conventions, title, granular_version, dataset_id, parents, parameters, created, history."""
+    """Every file carries Conventions, title, granular_version, dataset_id, parents,
+    parameters, created, history."""
     paths, ids = files
     ds = datasets.open_dataset(paths[which])
     for attr in GLOBAL_ATTRS:
@@ -235,7 +236,8 @@ def test_dataset_id_depends_on_parameters_and_parents():
     assert base == datasets.dataset_id("settle", q, ["abc"])
     assert base == datasets.dataset_id("settle", p, ("abc",))
     assert base != datasets.dataset_id("settle", {**p, "a": 2}, ["abc"])
-    assert base != datasets.dataset_id("settle", {"a": 1, "b": {"c": [1.0, 2.5], "d": None}}, ["abc"])
+    assert base != datasets.dataset_id("settle", {"a": 1, "b": {"c": [1.0, 2.5], "d": None}},
+                                       ["abc"])
     assert base != datasets.dataset_id("settle", p, ["abd"])
     assert base != datasets.dataset_id("settle", p, [])
     assert base != datasets.dataset_id("compact", p, ["abc"])
@@ -441,7 +443,8 @@ def test_contact_rows_balance_gravity_in_a_settled_state(files):
     weight = s["mass"][:, None] * np.array([0.0, 0.0, -9.81])
     residual = total + weight
     mg = s["mass"] * 9.81
-    assert (np.linalg.norm(residual, axis=1) < 0.05 * mg).all(), np.linalg.norm(residual, axis=1) / mg
+    assert (np.linalg.norm(residual, axis=1) < 0.05 * mg).all(), (
+        np.linalg.norm(residual, axis=1) / mg)
     # every particle rests on something, and a wrong sign would leave about 2 m g
     assert np.isin(np.arange(len(mg)), first[~pair]).any()
     assert abs(residual.sum(axis=0)).max() < 0.01 * mg.sum()
@@ -466,7 +469,8 @@ def test_wall_rows_match_wall_forces(files):
 
 
 def test_pair_rows_geometry(files):
-    """Pair rows: first < second, and the contact point is R_first - h/2 from first's centre towards second."""
+    """Pair rows: first < second, and the contact point is R_first - h/2 from first's centre
+    towards second."""
     ds = datasets.open_dataset(files[0]["settled"])
     s = datasets.state_from_dataset(ds)
     pos, r = s["position"], s["radius"]

@@ -1,4 +1,5 @@
-"""Tests for granular.model.generate: the paper's grid generation (section 3.2) and explicit particles.
+"""Tests for granular.model.generate: the paper's grid generation (section 3.2) and explicit
+particles.
 
 Every expectation is computed independently here (cell centres by hand, closed-form volumes,
 distribution tests) and never copied from a run of the code.
@@ -51,7 +52,8 @@ def test_shapes_and_dtypes(paper):
 
 
 def test_every_particle_sits_at_a_distinct_cell_centre(paper):
-    """Each particle is at the centre of its own 0.1 m cell of the 7 x 6 footprint above the floor."""
+    """Each particle is at the centre of its own 0.1 m cell of the 7 x 6 footprint above the
+    floor."""
     pos = paper["position"]
     cell = 0.1
     idx = pos / cell - 0.5                      # integer cell indices if at a centre
@@ -59,7 +61,7 @@ def test_every_particle_sits_at_a_distinct_cell_centre(paper):
     idx = np.round(idx).astype(int)
     assert idx[:, 0].min() == 0 and idx[:, 0].max() == 6      # 7 cells along x (0.7 m)
     assert idx[:, 1].min() == 0 and idx[:, 1].max() == 5      # 6 cells along y (0.6 m)
-    assert idx[:, 2].min() == 0                               # the bottom layer touches the floor cell
+    assert idx[:, 2].min() == 0                               # bottom layer touches the floor cell
     assert len({tuple(r) for r in idx}) == len(idx)           # one particle per cell
 
 
@@ -201,7 +203,8 @@ def test_zero_max_speed_gives_rest():
 
 
 def test_directions_isotropic():
-    """Directions are isotropic: mean direction ~ 0, each component uniform on [-1, 1] (Archimedes)."""
+    """Directions are isotropic: mean direction ~ 0, each component uniform on [-1, 1]
+    (Archimedes)."""
     s = PAPER.updated({"particles": {"count": 20000}, "box": {"upper": [10.0, 10.0, None]}})
     v = generate.particles(s)["velocity"]
     u = v / np.linalg.norm(v, axis=1)[:, None]

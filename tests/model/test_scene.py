@@ -20,7 +20,8 @@ PAPER = {
     "name": "scene",
     "particles": {"count": 1980, "radius_min": 0.030, "radius_max": 0.035, "total_mass": 143.7,
                   "cell_size": 0.1, "max_speed": 0.3, "seed": 1, "explicit": None},
-    "material": {"density": 500.0, "youngs_modulus": 0.3e6, "poisson_ratio": 0.30, "shear_modulus": 0.11e6},
+    "material": {"density": 500.0, "youngs_modulus": 0.3e6, "poisson_ratio": 0.30,
+                 "shear_modulus": 0.11e6},
     "contact": {"alpha": 1.0, "friction": 0.0, "damping_normal": 60.0, "damping_tangential": 10.0},
     "box": {"lower": [0.0, 0.0, 0.0], "upper": [0.7, 0.6, None],
             "walls": ["x_min", "x_max", "y_min", "y_max", "z_min"]},
@@ -28,9 +29,10 @@ PAPER = {
                       "friction": None, "damping_normal": None, "damping_tangential": None,
                       "rigid": False, "per_wall": {lb: None for lb in WALL_LABELS}},
     "gravity": [0.0, 0.0, -9.81],
-    "integrator": {"scheme": "gear5", "dt": "auto", "dt_fraction": None, "max_impact_velocity": None, "skin": None},
-    "settle": {"kinetic_energy_threshold": 1.0e-3, "energy": "total", "window": 0.5, "max_time": 30.0, "sample_interval": 0.01,
-               "snapshot_times": [1.0]},
+    "integrator": {"scheme": "gear5", "dt": "auto", "dt_fraction": None,
+                   "max_impact_velocity": None, "skin": None},
+    "settle": {"kinetic_energy_threshold": 1.0e-3, "energy": "total", "window": 0.5,
+               "max_time": 30.0, "sample_interval": 0.01, "snapshot_times": [1.0]},
     "compact": {"wall": "z_max", "velocity": -0.01, "duration": 1.0, "sample_interval": 0.01},
     "guard": {"max_overlap_fraction": 1.5, "max_energy_jump": 0.1},
     "checkpoint": {"interval": 1.0},
@@ -105,8 +107,9 @@ def test_frictional_and_n_particles():
 # ----------------------------------------------------------------- round trips
 
 
-@pytest.mark.parametrize("mapping", [{}, TWO_SPHERES, {"integrator": {"dt": 1e-5, "scheme": "verlet", "skin": 0.002},
-                                                       "particles": {"total_mass": None}}])
+@pytest.mark.parametrize("mapping", [{}, TWO_SPHERES,
+                                     {"integrator": {"dt": 1e-5, "scheme": "verlet", "skin": 0.002},
+                                      "particles": {"total_mass": None}}])
 def test_to_mapping_round_trip(mapping):
     scene = Scene.from_mapping(mapping)
     out = scene.to_mapping()
@@ -124,8 +127,8 @@ def test_yaml_round_trip(tmp_path):
 
 def test_yaml_hand_written(tmp_path):
     path = tmp_path / "paper.yaml"
-    path.write_text("name: paper   # comment\nmaterial:\n  youngs_modulus: 0.3e6\n  shear_modulus: 11e4\n"
-                    "contact: {friction: 0.3}\nbox:\n  walls: []\n")
+    path.write_text("name: paper   # comment\nmaterial:\n  youngs_modulus: 0.3e6\n"
+                    "  shear_modulus: 11e4\ncontact: {friction: 0.3}\nbox:\n  walls: []\n")
     scene = Scene.from_yaml(path)
     assert scene.name == "paper" and scene.frictional and scene.box.walls == ()
     assert scene.material.youngs_modulus == 3.0e5 and scene.material.shear_modulus == 1.1e5
@@ -153,8 +156,8 @@ def test_updated_deep_merges_and_revalidates():
     assert scene.contact.friction == 0.0  # the original is untouched
     with pytest.raises(SceneError, match="contact.friction"):
         scene.updated({"contact": {"friction": -1}})
-    one = Scene.from_mapping(TWO_SPHERES).updated({"particles": {"explicit": {"position": [[0.5, 0.5, 0.5]],
-                                                                              "radius": 0.01}}})
+    one = Scene.from_mapping(TWO_SPHERES).updated(
+        {"particles": {"explicit": {"position": [[0.5, 0.5, 0.5]], "radius": 0.01}}})
     assert one.n_particles == 1 and one.particles.explicit.velocity.tolist() == [[0.0, 0.0, 0.0]]
 
 
@@ -163,13 +166,15 @@ def test_updated_deep_merges_and_revalidates():
 
 BAD = [  # (overrides, key named in the message, value as shown, fragment of the rule)
     ({"particles": {"radius_min": -0.01}}, "particles.radius_min", "-0.01", "> 0"),
-    ({"particles": {"radius_max": 0.02}}, "particles.radius_max", "0.02", "particles.radius_min = 0.03"),
+    ({"particles": {"radius_max": 0.02}}, "particles.radius_max", "0.02",
+     "particles.radius_min = 0.03"),
     ({"material": {"poisson_ratio": 0.5}}, "material.poisson_ratio", "0.5", "(-1, 0.5)"),
     ({"material": {"poisson_ratio": -1}}, "material.poisson_ratio", "-1", "(-1, 0.5)"),
     ({"material": {"youngs_modulus": 0}}, "material.youngs_modulus", "0", "> 0"),
     ({"contact": {"alpha": 2}}, "contact.alpha", "2", "1 (Hooke) or 1.5 (Hertz)"),
     ({"contact": {"alpha": True}}, "contact.alpha", "True", "1.5"),
-    ({"material": {"youngs_modulu": 3e5}}, "material.youngs_modulu", "300000.0", "did you mean 'youngs_modulus'"),
+    ({"material": {"youngs_modulu": 3e5}}, "material.youngs_modulu", "300000.0",
+     "did you mean 'youngs_modulus'"),
     ({"materials": {}}, "materials", "{}", "unknown key"),
     ({"material": {"density": "heavy"}}, "material.density", "'heavy'", "number > 0"),
     ({"material": 5}, "material", "5", "mapping"),
@@ -185,48 +190,65 @@ BAD = [  # (overrides, key named in the message, value as shown, fragment of the
     ({"particles": {"total_mass": 0}}, "particles.total_mass", "0", "> 0, or null"),
     ({"box": {"walls": ["x_min", "top"]}}, "box.walls[1]", "'top'", "x_min, x_max"),
     ({"box": {"walls": ["z_min", "z_min"]}}, "box.walls", "['z_min', 'z_min']", "distinct"),
-    ({"box": {"walls": ["z_min", "z_max"]}}, "box.walls", "['z_min', 'z_max']", "box.upper[2] is null"),
-    ({"box": {"lower": [None, 0, 0], "walls": ["x_min"]}}, "box.walls", "['x_min']", "box.lower[0] is null"),
+    ({"box": {"walls": ["z_min", "z_max"]}}, "box.walls", "['z_min', 'z_max']",
+     "box.upper[2] is null"),
+    ({"box": {"lower": [None, 0, 0], "walls": ["x_min"]}}, "box.walls", "['x_min']",
+     "box.lower[0] is null"),
     ({"box": {"upper": [0.7, 0.0, None]}}, "box.upper[1]", "0.0", "exceed box.lower[1] = 0.0"),
-    ({"box": {"upper": [None, 0.6, None], "walls": []}}, "box.upper[0]", "None", "bounded on both sides"),
-    ({"box": {"upper": [0.7, 0.05, None]}}, "particles.cell_size", "0.1", "at least one cell along y"),
-    ({"particles": {"cell_size": 0.06}}, "particles.cell_size", "0.06", "2 * particles.radius_max = 0.07"),
+    ({"box": {"upper": [None, 0.6, None], "walls": []}}, "box.upper[0]", "None",
+     "bounded on both sides"),
+    ({"box": {"upper": [0.7, 0.05, None]}}, "particles.cell_size", "0.1",
+     "at least one cell along y"),
+    ({"particles": {"cell_size": 0.06}}, "particles.cell_size", "0.06",
+     "2 * particles.radius_max = 0.07"),
     ({"integrator": {"dt": -1}}, "integrator.dt", "-1", '"auto" or a number > 0'),
     ({"integrator": {"dt": "fast"}}, "integrator.dt", "'fast'", '"auto" or a number > 0'),
     ({"integrator": {"scheme": "rk4"}}, "integrator.scheme", "'rk4'", "gear5 or verlet"),
     ({"integrator": {"dt_fraction": 1.5}}, "integrator.dt_fraction", "1.5", "(0, 1]"),
-    ({"settle": {"snapshot_times": [1.0, 31.0]}}, "settle.snapshot_times[1]", "31.0", "settle.max_time = 30.0"),
+    ({"settle": {"snapshot_times": [1.0, 31.0]}}, "settle.snapshot_times[1]", "31.0",
+     "settle.max_time = 30.0"),
     ({"settle": {"snapshot_times": [-1.0]}}, "settle.snapshot_times[0]", "-1.0", ">= 0"),
     ({"settle": {"sample_interval": 0.6}}, "settle.sample_interval", "0.6", "settle.window = 0.5"),
-    ({"compact": {"sample_interval": 2.0}}, "compact.sample_interval", "2.0", "compact.duration = 1.0"),
+    ({"compact": {"sample_interval": 2.0}}, "compact.sample_interval", "2.0",
+     "compact.duration = 1.0"),
     ({"compact": {"wall": "lid"}}, "compact.wall", "'lid'", "one of x_min"),
     ({"guard": {"max_overlap_fraction": 0}}, "guard.max_overlap_fraction", "0", "(0, 2)"),
     ({"guard": {"max_energy_jump": -1}}, "guard.max_energy_jump", "-1", "> 0"),
     ({"name": "a/b"}, "name", "'a/b'", "file names"),
-    (explicit([[0.1, 0.1, 0.1], [0.19, 0.1, 0.1]], walls=[]), "particles.explicit.position[0]", "[0.1, 0.1, 0.1]",
-     "particles 0 and 1 overlap by 0.01 m, more than overlap_tolerance * smaller radius = 1e-09 * 0.05 m"),
-    (explicit([[0.1, 0.1, 0.1], [0.3, 0.1, 0.1]], velocity=[[0, 0, 0]] * 3), "particles.explicit.velocity",
+    (explicit([[0.1, 0.1, 0.1], [0.19, 0.1, 0.1]], walls=[]), "particles.explicit.position[0]",
+     "[0.1, 0.1, 0.1]",
+     "particles 0 and 1 overlap by 0.01 m, more than overlap_tolerance * smaller radius = "
+     "1e-09 * 0.05 m"),
+    (explicit([[0.1, 0.1, 0.1], [0.3, 0.1, 0.1]], velocity=[[0, 0, 0]] * 3),
+     "particles.explicit.velocity",
      "[[0, 0, 0], [0, 0, 0], [0, 0, 0]]", "3 entries but particles.explicit.position has 2"),
     (explicit([[0.1, 0.1, 0.1], [0.3, 0.1, 0.1]], radius=[R, R, R]), "particles.explicit.radius",
      "[0.05, 0.05, 0.05]", "3 entries but particles.explicit.position has 2"),
-    (explicit([[0.1, 0.1, 0.1], [0.3, 0.1, 0.04]]), "particles.explicit.position[1]", "[0.3, 0.1, 0.04]",
+    (explicit([[0.1, 0.1, 0.1], [0.3, 0.1, 0.04]]), "particles.explicit.position[1]",
+     "[0.3, 0.1, 0.04]",
      "particle 1 (radius 0.05 m) penetrates wall 'z_min' at z = 0.0 by 0.01 m"),
-    (explicit([[0.1, 0.1, 0.1]], walls=["x_max"]) | {"box": {"upper": [0.12, 1, 1], "walls": ["x_max"]}},
-     "particles.explicit.position[0]", "[0.1, 0.1, 0.1]", "penetrates wall 'x_max' at x = 0.12 by 0.03 m"),
-    (explicit([[0.1, 0.1, 0.1]], radius=[-0.01]), "particles.explicit.radius[0]", "-0.01", "numbers > 0"),
+    (explicit([[0.1, 0.1, 0.1]], walls=["x_max"])
+     | {"box": {"upper": [0.12, 1, 1], "walls": ["x_max"]}},
+     "particles.explicit.position[0]", "[0.1, 0.1, 0.1]",
+     "penetrates wall 'x_max' at x = 0.12 by 0.03 m"),
+    (explicit([[0.1, 0.1, 0.1]], radius=[-0.01]), "particles.explicit.radius[0]", "-0.01",
+     "numbers > 0"),
     (explicit([[0.1, 0.1]]), "particles.explicit.position[0]", "[0.1, 0.1]", "[x, y, z] rows"),
     (explicit([]), "particles.explicit.position", "[]", "non-empty"),
-    ({"particles": {"explicit": {"position": [[0, 0, 1]]}}}, "particles.explicit.radius", "", "is missing"),
-    ({"particles": {"explicit": {"position": [[0, 0, 1]], "radius": 1, "mass": [1]}}}, "particles.explicit.mass",
-     "[1]", "unknown key"),
+    ({"particles": {"explicit": {"position": [[0, 0, 1]]}}}, "particles.explicit.radius", "",
+     "is missing"),
+    ({"particles": {"explicit": {"position": [[0, 0, 1]], "radius": 1, "mass": [1]}}},
+     "particles.explicit.mass", "[1]", "unknown key"),
 ]
 
 
-@pytest.mark.parametrize("overrides, key, shown, fragment", BAD, ids=[f"{b[1]}={b[2]}"[:60] for b in BAD])
+@pytest.mark.parametrize("overrides, key, shown, fragment", BAD,
+                         ids=[f"{b[1]}={b[2]}"[:60] for b in BAD])
 def test_refused_with_key_value_and_rule(overrides, key, shown, fragment):
     message = refusal(overrides)
     assert message.startswith(f"scene key '{key}'"), message
-    assert f"= {shown} is not allowed" in message or (not shown and "is missing" in message), message
+    assert (f"= {shown} is not allowed" in message
+            or (not shown and "is missing" in message)), message
     assert fragment in message, message
     assert "\n" not in message and "Failed validating" not in message
 
@@ -261,7 +283,8 @@ def test_explicit_accepts_numpy_and_honours_overlap_tolerance():
 
 def test_explicit_overlap_check_scales_to_many_particles():
     g = np.arange(20) * 2.5 * R
-    pos = np.stack(np.meshgrid(g, g, g + R, indexing="ij"), -1).reshape(-1, 3)  # 8000 particles, gaps 0.5 R
+    # 8000 particles, gaps 0.5 R
+    pos = np.stack(np.meshgrid(g, g, g + R, indexing="ij"), -1).reshape(-1, 3)
     pos[-1] = pos[19] + [0.0, 0.0, 1.5 * R]  # now overlaps particle 19 (top of a column) by 0.5 R
     start = time.perf_counter()
     message = refusal(explicit(pos))
@@ -275,7 +298,8 @@ def test_explicit_overlap_check_scales_to_many_particles():
 
 
 def test_schema_is_strict_and_works_with_a_plain_validator():
-    schema = yaml.safe_load(resources.files("granular.model").joinpath("scene.schema.yaml").read_text())
+    schema = yaml.safe_load(resources.files("granular.model").joinpath("scene.schema.yaml")
+                            .read_text())
     jsonschema.Draft202012Validator.check_schema(schema)
     objects = []
 
@@ -318,8 +342,8 @@ def _leaves(node, path=()):
 
 LEAVES = list(_leaves(DEFAULT))
 NULLABLE = {("particles", "total_mass"), ("particles", "explicit"), ("box", "upper", 2),
-            ("integrator", "max_impact_velocity"), ("integrator", "skin"), ("checkpoint", "interval"),
-            ("integrator", "dt_fraction"), ("guard", "max_energy_jump"),
+            ("integrator", "max_impact_velocity"), ("integrator", "skin"),
+            ("checkpoint", "interval"), ("integrator", "dt_fraction"), ("guard", "max_energy_jump"),
             *(("wall_material", k) for k in ("youngs_modulus", "poisson_ratio", "shear_modulus",
                                              "friction", "damping_normal", "damping_tangential")),
             *(("wall_material", "per_wall", lb) for lb in WALL_LABELS)}
@@ -337,7 +361,8 @@ def _lt(x):  # any finite float < x, often just below x
 
 
 def _gt(x):  # any finite float > x, often just above x
-    return (st.floats(min_value=x, allow_infinity=False) | st.floats(min_value=x, max_value=2 * x + 1)).filter(lambda v: v > x)
+    return (st.floats(min_value=x, allow_infinity=False)
+            | st.floats(min_value=x, max_value=2 * x + 1)).filter(lambda v: v > x)
 
 
 _NONPOS = st.floats(max_value=0.0, allow_nan=False, allow_infinity=False)
@@ -352,8 +377,10 @@ OUT_OF_RANGE = {
     ("material", "density"): _NONPOS,
     ("material", "youngs_modulus"): _NONPOS,
     ("material", "shear_modulus"): _NONPOS,
-    ("material", "poisson_ratio"): st.floats(max_value=-1, allow_infinity=False) | st.floats(min_value=0.5, allow_infinity=False),
-    ("contact", "alpha"): st.floats(allow_nan=False, allow_infinity=False).filter(lambda v: v not in (1.0, 1.5)),
+    ("material", "poisson_ratio"): (st.floats(max_value=-1, allow_infinity=False)
+                                    | st.floats(min_value=0.5, allow_infinity=False)),
+    ("contact", "alpha"): st.floats(allow_nan=False, allow_infinity=False).filter(
+        lambda v: v not in (1.0, 1.5)),
     ("contact", "friction"): _lt(0.0),
     ("contact", "damping_normal"): _lt(0.0),
     ("contact", "damping_tangential"): _lt(0.0),
@@ -410,7 +437,8 @@ def _bad_value(path):
     if path == ("particles", "explicit"):
         options.append(NUMBERS)
     wrong_type = st.one_of(options)
-    return st.one_of(OUT_OF_RANGE[path], wrong_type) if path in OUT_OF_RANGE else wrong_type  # half out of range
+    # half out of range
+    return st.one_of(OUT_OF_RANGE[path], wrong_type) if path in OUT_OF_RANGE else wrong_type
 
 
 def test_leaf_list_covers_every_section():

@@ -36,13 +36,15 @@ def kn_coef(material):
 @pytest.mark.parametrize("zeta, expected, tol", [(0.0, 0.31, 0.01), (0.1, 0.5, 0.02),
                                                  (0.5, 0.16, 0.01)])
 def test_gear5_stability_limit_matches_reference(zeta, expected, tol):
-    """Gear-5 on x'' = -w^2 x - 2 zeta w x' is stable to w dt ~ 0.31 (zeta 0), 0.5 (0.1), 0.16 (0.5)."""
+    """Gear-5 on x'' = -w^2 x - 2 zeta w x' is stable to w dt ~ 0.31 (zeta 0), 0.5 (0.1),
+    0.16 (0.5)."""
     assert stability_limit("gear5", zeta) == pytest.approx(expected, abs=tol)
 
 
 @pytest.mark.parametrize("zeta", [0.0, 0.1, 0.5, 5.0, 20.0, 300.0])
 def test_verlet_stability_limit_closed_form(zeta):
-    """Central difference with lagged damping velocity: stable for w dt < 2 (sqrt(1 + zeta^2) - zeta)."""
+    """Central difference with lagged damping velocity: stable for
+    w dt < 2 (sqrt(1 + zeta^2) - zeta)."""
     # Belytschko, Liu & Moran, Nonlinear Finite Elements for Continua and Structures, sec. 6.2
     assert stability_limit("verlet", zeta) == pytest.approx(
         2.0 * (math.sqrt(1.0 + zeta ** 2) - zeta), rel=1e-6)
@@ -133,7 +135,8 @@ def test_engine_unstable_above_bound(explicit_scene, scheme, zeta):
 
 
 def two_sphere_scene(scheme, dt, friction=0.0):
-    """Two of the paper's spheres (R = 0.030 and 0.035 m) apart above the floor, Hooke with damping."""
+    """Two of the paper's spheres (R = 0.030 and 0.035 m) apart above the floor, Hooke with
+    damping."""
     return Scene.from_mapping({
         "particles": {"explicit": {"position": [[0.2, 0.3, 0.1], [0.4, 0.3, 0.1]],
                                    "radius": [0.030, 0.035]}},
@@ -153,7 +156,8 @@ def hooke_bound(scene, radius):
 
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_explicit_dt_above_bound_is_refused(scheme):
-    """An explicit dt above the stability bound raises TimeStepError naming the key and the bound."""
+    """An explicit dt above the stability bound raises TimeStepError naming the key and the
+    bound."""
     bound = hooke_bound(two_sphere_scene(scheme, "auto"), [0.030, 0.035])
     sc = two_sphere_scene(scheme, 1.1 * bound)
     with pytest.raises(TimeStepError) as info:
@@ -178,7 +182,8 @@ def test_explicit_dt_below_bound_is_used(scheme):
 @pytest.mark.parametrize("friction", [0.0, 0.3])
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_auto_dt_of_paper_scene(scheme, friction):
-    """dt auto = dt_fraction pi/w_d of the smallest pair, w_d^2 = kn_coef R_ij/m_ij - gamma_n^2/4."""
+    """dt auto = dt_fraction pi/w_d of the smallest pair,
+    w_d^2 = kn_coef R_ij/m_ij - gamma_n^2/4."""
     sc = Scene.from_mapping({"contact": {"friction": friction},
                              "integrator": {"scheme": scheme}})
     particles = generate.particles(sc)
@@ -195,7 +200,8 @@ def test_auto_dt_of_paper_scene(scheme, friction):
 
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_auto_dt_of_paper_scene_hertz(scheme):
-    """Hertz dt auto = dt_fraction t_c of the shortest contact: two smallest spheres at max_impact_velocity."""
+    """Hertz dt auto = dt_fraction t_c of the shortest contact: two smallest spheres at
+    max_impact_velocity."""
     # t_c = 2 (h_max/v) int_0^1 dx/sqrt(1 - x^2.5) ~ 2.87 (m*^2/(R* E*^2 v))^0.2 is shortest for
     # two of the smallest spheres (m* = m/2, R* = R/2: m*^2/R* = m^2/(2R)), not for a sphere on a
     # wall (m^2/R), by 2^(-1/5)

@@ -1,4 +1,5 @@
-"""Checkpoints: a killed or interrupted stage resumes and ends bit for bit like an uninterrupted one."""
+"""Checkpoints: a killed or interrupted stage resumes and ends bit for bit like an
+uninterrupted one."""
 
 import os
 import signal

@@ -173,7 +173,8 @@ def test_summary_fits_orders_and_recommends():
         3.0 * DEFAULT_DT_FRACTION["gear5"] ** 2, rel=1e-9)           # at the scheme's default
     assert s["error_at_default"].values[fits["hooke", "restitution", "verlet"]] == pytest.approx(
         0.5 * DEFAULT_DT_FRACTION["verlet"], rel=1e-9)
-    other = summary.summarise([summary.rows_dataset(synthetic_rows())], defaults={"gear5": 0.01, "verlet": 0.02})
+    other = summary.summarise([summary.rows_dataset(synthetic_rows())],
+                              defaults={"gear5": 0.01, "verlet": 0.02})
     assert other["error_at_default"].values[k] == pytest.approx(3e-4, rel=1e-9)
     assert s["fraction_from_fit"].values[k] == pytest.approx(math.sqrt(0.005 / 3.0), rel=1e-9)
     assert s["fraction_within_target"].values[fits["hooke", "restitution", "verlet"]] == 0.01
@@ -217,7 +218,8 @@ def test_run_analytic_and_summary_write_datasets(tmp_path):
     w = stages.run_summary([tmp_path / "analytic.nc"], tmp_path / "s.nc", tmp_path / "s.png",
                       tmp_path / "s.md")
     assert w.attrs["parents"] == ds.attrs["dataset_id"]
-    assert (tmp_path / "s.png").stat().st_size > 10000 and "hooke" in (tmp_path / "s.md").read_text()
+    assert ((tmp_path / "s.png").stat().st_size > 10000
+            and "hooke" in (tmp_path / "s.md").read_text())
 
 
 @pytest.fixture(scope="module")

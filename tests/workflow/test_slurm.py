@@ -1,11 +1,12 @@
 """Cluster support: the jobs' resource requests, and the workflow through a real SLURM cluster.
 
-The integration test starts a single-node SLURM cluster on this machine (tests/workflow/slurm_cluster.py:
-munged, slurmctld and slurmd in a temporary folder, run as root), runs part of the smoke
-config (both scenes up to compaction and one figure) with workflow/profiles/slurm, and checks
-that every rule ran as a SLURM job, that a job killed on the cluster is resubmitted and resumes
-from its checkpoint, and that the data equal a local run's. Where SLURM, munge or the executor
-plugin is missing, or the daemons do not start, it is skipped with the reason.
+The integration test starts a single-node SLURM cluster on this machine
+(tests/workflow/slurm_cluster.py: munged, slurmctld and slurmd in a temporary folder, run as
+root), runs part of the smoke config (both scenes up to compaction and one figure) with
+workflow/profiles/slurm, and checks that every rule ran as a SLURM job, that a job killed on
+the cluster is resubmitted and resumes from its checkpoint, and that the data equal a local
+run's. Where SLURM, munge or the executor plugin is missing, or the daemons do not start, it is
+skipped with the reason.
 """
 
 import math

@@ -1,4 +1,5 @@
-"""The Snakemake workflow: the smoke run end to end, the DAG, reruns, config errors, reproducibility."""
+"""The Snakemake workflow: the smoke run end to end, the DAG, reruns, config errors,
+reproducibility."""
 
 import json
 import re
