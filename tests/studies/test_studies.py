@@ -353,8 +353,8 @@ def test_deep_column_scene_and_a_short_run(tmp_path):
 
 def test_study_rules_resolve_in_a_dry_run(tmp_path):
     """A Snakefile that includes the studies' rules after common.smk, with the simulation and
-    the table they read: `snakemake -n` plans each study rule for study_targets() (default
-    config: the paper's two scenes)."""
+    the table they read: `snakemake -n` plans each study rule for the outputs of the plan's
+    study jobs (default config: the paper's two scenes)."""
     for d in ("workflow", "config"):
         shutil.copytree(ROOT / d, tmp_path / d, ignore=shutil.ignore_patterns("__pycache__"))
     (tmp_path / "Snakefile").write_text(
@@ -363,7 +363,8 @@ def test_study_rules_resolve_in_a_dry_run(tmp_path):
         'include: "workflow/rules/simulate.smk"\n'
         'include: "workflow/rules/studies.smk"\n'
         'include: "workflow/rules/outputs.smk"\n'
-        "rule all:\n    input: study_targets()\n")
+        "rule all:\n    input: [p for stage, wc in PLAN.jobs() if stage.startswith('study-')"
+        " for p in PLAN.outputs_of(stage, **wc)]\n")
     proc = subprocess.run([sys.executable, "-m", "snakemake", "-n", "-c", "2"], cwd=tmp_path,
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
