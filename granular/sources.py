@@ -6,11 +6,19 @@ A module is named by its dotted name (``"granular.model.timestep"``; a package b
 ``__init__.py``'s folder, ``"granular.model"``). :func:`imports` lists every import
 statement anywhere in a module's code (functions' own included), relative imports resolved
 to absolute names; :func:`package_imports` keeps the modules of the package among them.
+:func:`digest` names a source tree by its content, and a :class:`DigestStore` keeps what was
+derived from one tree (the code fingerprints, the kernels' source key) on disk, so that a
+process reads it instead of parsing the sources again.
+
 This module imports nothing of the package, so every layer may use it
 (docs/architecture.md, "Layers and the import rule").
 """
 
 import ast
+import hashlib
+import json
+import os
+import tempfile
 from pathlib import Path
 from typing import NamedTuple, Optional
 
@@ -87,3 +95,54 @@ def imports_top(path, top, tree=None):
                 and (node.module or "").split(".")[0] == top):
             return True
     return False
+
+
+def digest(root):
+    """16 hex digits of the SHA-256 of every source (``*.py``) under ``root``: paths and
+    contents."""
+    h = hashlib.sha256()
+    for p in sorted(Path(root).rglob("*.py")):
+        h.update(p.relative_to(root).as_posix().encode() + b"\0" + p.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
+class DigestStore:
+    """A table of values derived from one source tree, on disk:
+    ``<root>/__pycache__/<name>-<digest>.json`` (``digest``: :func:`digest` of ``root``).
+
+    It is written whole to a temporary file and renamed, so a reader sees the old table or
+    the new one, never half of one; two processes adding at once may drop one addition,
+    which a later process derives again. Tables of other digests are removed. An unwritable
+    folder only means nothing is kept."""
+
+    def __init__(self, root, name, digest):
+        self.folder = Path(root) / "__pycache__"
+        self.name = name
+        self.path = self.folder / f"{name}-{digest}.json"
+
+    def _read(self):
+        try:
+            found = json.loads(self.path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return {}
+        return found if isinstance(found, dict) else {}
+
+    def get(self, key):
+        """The value kept for ``key``, or None."""
+        return self._read().get(key)
+
+    def put(self, key, value):
+        """Keep ``value`` (JSON-able) for ``key``; returns ``value``."""
+        table = {**self._read(), key: value}
+        try:
+            self.folder.mkdir(exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=self.folder, prefix=f".{self.name}-", suffix=".json")
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                json.dump(table, f, indent=0, sort_keys=True)
+            os.replace(tmp, self.path)
+            for old in self.folder.glob(f"{self.name}-*.json"):
+                if old != self.path:
+                    old.unlink(missing_ok=True)
+        except OSError:
+            pass
+        return value

@@ -41,7 +41,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from ..sources import imports_top, module_paths, package_imports
+from ..sources import DigestStore, digest, imports_top, module_paths, package_imports
 
 ENGINE = Path(__file__).resolve().parent
 PACKAGE = ENGINE.parent
@@ -82,6 +82,15 @@ def source_key(engine=None):
     return h.hexdigest()[:12]
 
 
+def kept_source_key(engine=None):
+    """:func:`source_key`, kept on disk for the package's sources as they are
+    (:class:`granular.sources.DigestStore`): reading every source for its imports takes a
+    noticeable part of a short job's start."""
+    engine = ENGINE if engine is None else Path(engine)
+    store = DigestStore(engine.parent, "kernel-key", digest(engine.parent))
+    return store.get("source_key") or store.put("source_key", source_key(engine))
+
+
 def use_source_keyed_cache(engine=None):
     """Point numba's cache at this source's folder (no change when ``NUMBA_CACHE_DIR`` is set).
     Returns the folder, or None when the user chose one or the package folder is read-only
@@ -90,7 +99,7 @@ def use_source_keyed_cache(engine=None):
         return None
     engine = ENGINE if engine is None else Path(engine)
     root = engine / "__pycache__"
-    folder = root / (PREFIX + source_key(engine))
+    folder = root / (PREFIX + kept_source_key(engine))
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError:

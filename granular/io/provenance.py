@@ -18,8 +18,11 @@ definitions of a module that declares ``FINGERPRINTED = False``: the stage regis
 stage's fingerprint to all the others' entries; what a stage takes from it, its entry points
 and the scene sections of its parameters, is in the fingerprint and in the parameters anyway.
 
-A fingerprint is 16 hex digits. :func:`commit` is the checkout's commit (``+dirty`` when
-tracked files differ from it), or None when the package does not run from a git checkout.
+A fingerprint is 16 hex digits. Parsing the package takes seconds, so the fingerprints of a
+source tree are kept on disk, keyed by a digest of every source's content
+(:class:`granular.sources.DigestStore`): the workflow's own process computes them, and its
+jobs read them. :func:`commit` is the checkout's commit (``+dirty`` when tracked files
+differ from it), or None when the package does not run from a git checkout.
 """
 
 import ast
@@ -29,7 +32,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import NamedTuple
 
-from ..sources import imports, module_paths
+from ..sources import DigestStore, digest, imports, module_paths
 
 PACKAGE = Path(__file__).resolve().parents[1]
 """The package folder whose sources are fingerprinted (``granular/``)."""
@@ -174,12 +177,27 @@ def fingerprint(*entries, root=PACKAGE):
 
 @lru_cache(maxsize=256)
 def _fingerprint(entries, root, signature):
+    store = DigestStore(root, "fingerprints", _digest(root, signature))
+    key = " ".join(entries)
+    found = store.get(key)
+    if found is None:
+        found = store.put(key, _computed(entries, root))
+    return found
+
+
+def _computed(entries, root):
     modules = _modules(root)
     h = hashlib.sha256()
     for module, name in units(*entries, root=Path(root)):
         h.update(f"{module}:{name}\n".encode())
         h.update(_unit_hash(modules[module], name))
     return h.hexdigest()[:16]
+
+
+@lru_cache(maxsize=8)
+def _digest(root, signature):
+    """The :func:`granular.sources.digest` of ``root`` (``signature`` keys this cache)."""
+    return digest(root)
 
 
 def _unit_hash(module, name):

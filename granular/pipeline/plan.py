@@ -26,11 +26,12 @@ one that runs. A job checks its own scene against its own memory when it starts
 
 import json
 import math
+import re
 from dataclasses import dataclass, field, replace
 
 from ..model.scene import Scene, SceneError
 from ..model.sweep import case_scene, cases
-from .params import figure_code, parameters, stage_code
+from .params import parameters, stage_code
 from .registry import SCENE_FILES, STAGES
 
 CHAIN = ("initial", "settled", "compaction")
@@ -78,6 +79,9 @@ class Plan:
         scene has the same parameters for every stage up to that file."""
         if file in ("spheres", "field"):      # made from that state with the run's settings
             file = self.config["analysis"]["spheres"]["state"]
+        if key not in self.owners[file]:
+            raise ConfigError(f"no scene {key!r} in this run's config: the scenes are "
+                              f"{', '.join(sorted(self.owners[file]))}")
         return self.owners[file][key]
 
     def shared(self):
@@ -192,8 +196,8 @@ class Plan:
         memo = (stage, tuple(sorted(wc.items())))
         if memo not in self._memo:
             s = STAGES[stage]
-            out = {"code": (figure_code(self.figures[wc["figure"]]["function"])
-                            if stage == "figure" else stage_code(stage)).fingerprint}
+            out = {"code": self.code(stage if stage != "figure" else
+                                     "figure:" + self.figures[wc["figure"]]["function"])}
             if s.sections:
                 scene = self.scenes[wc["scene"]]
                 out.update(scene=parameters(scene, stage), name=scene.name)
@@ -201,6 +205,22 @@ class Plan:
             if stage in _DERIVED:
                 out.update(_DERIVED[stage][1](self, **wc))
             self._memo[memo] = out
+        return self._memo[memo]
+
+    def scene_pattern(self):
+        """The ``{scene}`` wildcard's constraint: a path below one of the scenes' top folders
+        (``paper_mu0``, ``ensembles``, ``sweeps``, ...). Listing every scene instead makes
+        regular expressions that Snakemake compiles hundreds of times, a third of a dry
+        run; the input functions refuse a scene the plan does not have."""
+        tops = sorted({re.escape(key.split("/")[0]) for key in self.scenes})
+        return f"(?:{'|'.join(tops)})(?:/[^/]+)*" if tops else "NONE"
+
+    def code(self, key):
+        """The code fingerprint of stage ``key`` (``figure:<function>`` for a figure), once a
+        plan: the sources do not change while a workflow is planned."""
+        memo = ("code", key)
+        if memo not in self._memo:
+            self._memo[memo] = stage_code(key).fingerprint
         return self._memo[memo]
 
     def param_names(self, stage):

@@ -8,8 +8,6 @@ import yaml
 
 from ..analysis import field, spheres, stress, sweeps, tables
 from ..io import datasets
-from ..plots.style import drawn_by
-from ..plots.tables import stress_ensemble
 from .params import stage_code
 
 
@@ -64,6 +62,8 @@ def run_stress_table(scenes, reference_file, out_nc, out_csv, out_md, out_png, a
     quantities and the paper's values), then from it the csv, the Markdown and the figure.
     ``scenes`` maps a scene name to ``(reference case or None, {seed: compaction file})``;
     quantities are taken at ``at`` s of compaction (:func:`granular.analysis.tables.quantities`)."""
+    from ..plots.style import drawn_by  # matplotlib for the job that draws only
+    from ..plots.tables import stress_ensemble
     ref = datasets.open_dataset(reference_file, "paper-reference")
     members, parents = {}, [ref.attrs["dataset_id"]]
     for name, (case, files) in scenes.items():

@@ -8,13 +8,15 @@ its stage's code fingerprint included, :mod:`granular.io.provenance`). A stage t
 output; when a run was stopped by the guard or ran out of time, its last good state goes to
 ``<out stem>.lastgood.nc`` beside the output, for inspection. Settle and compact checkpoint
 themselves (:mod:`granular.pipeline.checkpoint`) and resume after a kill.
+
+The engine, and numba with it, is imported by the functions that run it, not with this
+module: generating particles that touch nothing needs neither
+(:func:`granular.engine.initial.contact_free_state`), and a job's start is most of its time.
 """
 
 import os
 
-from ..engine import runs
-from ..engine.engine import Engine
-from ..engine.parallel import set_threads, threads
+from ..engine.initial import contact_free_state
 from ..engine.status import SimulationError
 from ..io import datasets
 from ..model import generate
@@ -25,10 +27,17 @@ from .params import parameters, stage_code
 __all__ = ["set_threads", "run_generate", "run_settle", "run_compact", "run_trajectory"]
 
 
+def set_threads(n):
+    """The kernels' thread count (:func:`granular.engine.parallel.set_threads`)."""
+    from ..engine import parallel
+    return parallel.set_threads(n)
+
+
 def _threads_noted(ds):
     """``ds`` with the kernels' thread count as the attribute ``kernel_threads``: runs on
     different counts differ by the order of floating-point summation
     (:mod:`granular.engine.parallel`)."""
+    from ..engine.parallel import threads
     return ds.assign_attrs(kernel_threads=threads())
 
 
@@ -86,9 +95,14 @@ def _checkpointed(scene, stage, out, parents, fn, write):
 
 
 def run_generate(scene, out):
-    """Write ``initial.nc``: the generated (or explicit) particles and their contacts."""
-    eng = Engine(scene, generate.particles(scene))
-    return datasets.write(datasets.state_dataset(eng.full_state()), out, "generate",
+    """Write ``initial.nc``: the generated (or explicit) particles and their contacts (from
+    the engine's first force evaluation, unless every gap is clearly open)."""
+    particles = generate.particles(scene)
+    state = contact_free_state(scene, particles)
+    if state is None:
+        from ..engine.engine import Engine
+        state = Engine(scene, particles).full_state()
+    return datasets.write(datasets.state_dataset(state), out, "generate",
                           parameters(scene, "generate"), title=f"{scene.name}: initial state",
                           code=stage_code("generate"))
 
@@ -96,6 +110,7 @@ def run_generate(scene, out):
 def run_settle(scene, out, initial=None, progress_every=5.0):
     """Write ``settled.nc`` from ``initial`` (a state file) or from freshly generated
     particles, resuming from ``<out>.checkpoint.npz`` when a killed run left one."""
+    from ..engine import runs
     check_memory(scene)                 # here, where the job runs (granular.pipeline.plan)
     parents, particles = (), None
     if initial is not None:
@@ -112,6 +127,7 @@ def run_settle(scene, out, initial=None, progress_every=5.0):
 
 def run_compact(scene, settled, out, progress_every=5.0):
     """Write ``compaction.nc`` from a settled state file."""
+    from ..engine import runs
     check_memory(scene)
     state, pid = datasets.open_state(settled, ("settle",))
     return _checkpointed(
@@ -125,6 +141,7 @@ def run_compact(scene, settled, out, progress_every=5.0):
 
 def run_trajectory(scene, out, duration, interval, initial=None, progress_every=5.0):
     """Write a trajectory file: the full state every ``interval`` (s) for ``duration`` (s)."""
+    from ..engine import runs
     parents, particles = (), generate.particles(scene)      # (which checks the memory)
     if initial is not None:
         particles, pid = datasets.open_state(initial, ("generate", "settle", "compact"))

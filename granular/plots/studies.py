@@ -16,6 +16,7 @@ from matplotlib.lines import Line2D
 from ..analysis.janssen import apparent_mass
 from ..analysis.quantities import FIELD_QUANTITIES, QUANTITIES
 from ..analysis.tables import summary
+from ..model.timestep import SCHEME_LABELS
 from . import style as F
 from .style import plt
 
@@ -43,7 +44,6 @@ def _defaults(summary):
 
 CASE_TITLES = {"hooke": "damped Hooke impact", "hertz": "undamped Hertz impact",
                "sliding": "sliding to rolling"}
-SCHEME_LABELS = {"gear5": "Gear-5", "verlet": "Verlet"}
 FIGSIZE = (7.0, 4.6)
 """Size (in) of the error-against-run-time figure: two journal columns, 2 x 3 panels."""
 

@@ -75,6 +75,19 @@ def test_the_key_covers_names_and_contents(package):
     assert kc.source_key(package / "engine") != k0
 
 
+def test_the_key_is_kept_on_disk_for_exactly_these_sources(package):
+    """A process reads the key of unchanged sources from the package's store instead of
+    reading every source's imports; any edit makes it derive the key again."""
+    engine = package / "engine"
+    assert kc.kept_source_key(engine) == kc.source_key(engine)
+    (store,) = (package / "__pycache__").glob("kernel-key-*.json")
+    store.write_text('{"source_key": "from-the-store"}')
+    assert kc.kept_source_key(engine) == "from-the-store"
+    _touch(package / "plots" / "paper.py")
+    assert kc.kept_source_key(engine) == kc.source_key(engine)
+    assert not store.exists()
+
+
 def test_the_installed_package_uses_its_kernel_folder():
     """Importing the engine pointed numba at ``engine/__pycache__/numba-<key of the sources>``
     (unless the user chose a folder)."""

@@ -1,8 +1,10 @@
 """Code fingerprints (granular.io.provenance): each stage's follows exactly the definitions it
 runs, ignores comments and docstrings, and datasets record it with the commit."""
 
+import json
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -108,6 +110,49 @@ def test_an_edit_to_the_stage_registry_changes_no_fingerprint_but_the_marker_mat
     assert fingerprints(package) == before
     edit(registry, "FINGERPRINTED = False", "FINGERPRINTED = True")
     assert changed(before, fingerprints(package)) >= {"settle", "compact", "spheres"}
+
+
+def _clear_caches():
+    for f in (provenance._fingerprint, provenance._digest, provenance._parsed):
+        f.cache_clear()
+
+
+def test_fingerprints_are_kept_on_disk_for_exactly_these_sources(package):
+    """A process reads the fingerprints of its source tree from the store instead of parsing
+    the sources; after an edit of any source the store of the old sources is not used (and
+    is removed), whatever it holds."""
+    entries = STAGE_CODE["settle"]
+    true = provenance.fingerprint(*entries, root=package)
+    stores = list((package / "__pycache__").glob("fingerprints-*.json"))
+    assert len(stores) == 1
+    table = json.loads(stores[0].read_text())
+    assert table[" ".join(entries)] == true
+    stores[0].write_text(json.dumps({" ".join(entries): "0" * 16}))
+    _clear_caches()
+    assert provenance.fingerprint(*entries, root=package) == "0" * 16     # read, not computed
+    edit(package / "analysis" / "quantities.py", '"""', '"""Edited. ')   # a docstring only
+    _clear_caches()
+    assert provenance.fingerprint(*entries, root=package) == true
+    assert [p.name for p in (package / "__pycache__").glob("fingerprints-*.json")] != \
+        [stores[0].name]
+
+
+def test_processes_starting_at_once_agree_and_leave_a_whole_store(package):
+    """Four processes fingerprinting a fresh copy at once: the same fingerprints as this
+    process, and a store that parses."""
+    keys = ("settle", "compact", "spheres", "field")
+    code = ("import json, sys; from granular.io import provenance; "
+            "from granular.pipeline.params import STAGE_CODE; "
+            f"print(json.dumps({{k: provenance.fingerprint(*STAGE_CODE[k], root=sys.argv[1]) "
+            f"for k in {keys!r}}}))")
+    procs = [subprocess.Popen([sys.executable, "-c", code, str(package)],
+                              stdout=subprocess.PIPE, text=True) for _ in range(4)]
+    outs = [json.loads(p.communicate(timeout=120)[0]) for p in procs]
+    assert all(p.returncode == 0 for p in procs)
+    expected = fingerprints(package, keys)
+    assert all(o == expected for o in outs)
+    (store,) = (package / "__pycache__").glob("fingerprints-*.json")
+    assert set(json.loads(store.read_text()).values()) <= set(expected.values())
 
 
 def test_commit_of_a_checkout_and_of_no_checkout(package, tmp_path):

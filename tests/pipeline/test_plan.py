@@ -124,6 +124,20 @@ def _without(mapping, *paths):
     return m
 
 
+def test_the_scene_wildcard_takes_every_scene_and_no_other_top_folder():
+    """Every scene key of the default run matches the `{scene}` constraint whole, a folder
+    outside the scenes' top folders does not, and a scene the plan lacks is refused by name
+    when a rule asks for its inputs."""
+    import re
+    p = check(DEFAULT)
+    pattern = re.compile(p.scene_pattern())
+    assert all(pattern.fullmatch(key) for key in p.scenes)
+    for other in ("tables", "studies_x/a", "catalog", "paper_mu0x", ""):
+        assert not pattern.fullmatch(other), other
+    with pytest.raises(ConfigError, match="no scene 'sweeps/default/nothing'"):
+        p.inputs("settle", scene="sweeps/default/nothing")
+
+
 def test_an_ensemble_is_its_scene_and_the_next_seeds():
     """A scene of `seeds: 8` has members of seeds 1..8: the first is the scene itself (its
     folder), the others differ from it in the generator seed (and name) only."""

@@ -96,6 +96,31 @@ def test_a_stage_simulates_exactly_when_its_code_reaches_the_engine(key):
                                                            if "engine" in m)
 
 
+def test_a_script_starts_without_numba_and_without_matplotlib_unless_it_draws():
+    """Each rule script's imports, in a fresh process each: numba (and the engine's kernels)
+    come only when a job runs the engine, matplotlib only for a stage that writes a figure
+    (a job's start-up is most of a short job's time)."""
+    import subprocess
+    import sys
+    probe = ("import sys\n{imports}\nprint(' '.join(m for m in ('numba', 'matplotlib', "
+             "'granular.engine.engine') if m in sys.modules))")
+    procs = {}
+    for key, stage in STAGES.items():
+        if stage.scope == "cli":                 # no rule, no script
+            continue
+        text = (ROOT / "workflow" / "scripts" / stage.script).read_text()
+        imports = "\n".join(line for line in text.splitlines()
+                            if line.startswith(("import ", "from ")))
+        procs[key] = subprocess.Popen([sys.executable, "-c", probe.format(imports=imports)],
+                                      stdout=subprocess.PIPE, text=True, cwd=ROOT)
+    for key, proc in procs.items():
+        loaded = set(proc.communicate(timeout=300)[0].split())
+        assert proc.returncode == 0, key
+        draws = any(t.endswith(".png") for t in STAGES[key].outputs.values())
+        assert "numba" not in loaded and "granular.engine.engine" not in loaded, key
+        assert ("matplotlib" in loaded) <= draws, key
+
+
 def test_every_template_uses_only_its_scope_wildcards():
     allowed = {"scene": {"scene"}, "figure": {"scene", "figure"}, "sweep": {"sweep"},
                "column": {"wall_friction"}, "run": set(), "cli": set()}

@@ -23,7 +23,7 @@ for _key, _file, _owner in PLAN.shared():
 
 
 wildcard_constraints:
-    scene="|".join(sorted(re.escape(k) for k in PLAN.scenes)) or "NONE",
+    scene=PLAN.scene_pattern(),
     sweep="|".join(sorted(re.escape(k) for k in PLAN.sweep_cases)) or "NONE",
     figure="|".join(sorted(re.escape(k) for k in FIGURES)) or "NONE",
 

@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...engine.engine import Engine
 from ...model import generate
 from ...model.scene import Scene
 from ...model.timestep import time_scales
@@ -61,6 +60,7 @@ class Case:
         """An engine at ``dt`` (forced past the scene's check), the energy guard off: near
         the stability limit an impact resolved in a few steps may gain energy, which is
         the integrator's error this study measures."""
+        from ...engine.engine import Engine  # numba for the jobs that run a case only
         return Engine(self.scene, self.particles(), dt=dt, max_energy_jump=math.inf)
 
 

@@ -13,7 +13,6 @@ import time
 
 import numpy as np
 
-from ...engine import runs as engine_runs
 from ...engine.status import InstabilityError
 from ...model.scene import WALL_LABELS
 from ...model.timestep import time_scales
@@ -67,6 +66,7 @@ def compaction_rows(scene, state, case_name, schemes=SCHEMES, fractions=COMPACTI
     stops (a dense packing is less stable than one contact) is kept with ``stable = 0`` and
     no errors. Returns ``(rows, reference)``: row dicts as :func:`analytic_rows`, and the
     difference of the two schemes' reference runs (by :func:`compaction_errors`)."""
+    from ...engine import runs as engine_runs  # numba for the job that runs them only
     rows, refs = [], {}
     for scheme in schemes:
         base = scene.updated({"integrator": {"scheme": scheme}, "compact": {"duration": duration},

@@ -3,7 +3,6 @@ compaction rows and the summary with its figure and table."""
 
 from ...io import datasets
 from ...pipeline.params import parameters, stage_code
-from ...plots.studies import error_vs_runtime
 from .cases import CASES, FRACTIONS, PHASES, SCHEMES, analytic_rows
 from .compaction import COMPACTION_FRACTIONS, REFERENCE_FRACTION, compaction_rows
 from .report import markdown
@@ -47,6 +46,7 @@ def run_summary(inputs, out_nc, out_png, out_md, target=TARGET, ensemble=None, e
     ``ensemble`` (``tables/stress_ensemble.nc``) and ``ensembles`` (compaction case -> its
     scene there), σ33's spread over each scene's seeds is set beside its discretisation
     error (:func:`.summary.with_spread`)."""
+    from ...plots.studies import error_vs_runtime  # matplotlib for the job that draws only
     loaded = [datasets.open_dataset(f, ("study-analytic", "study-compaction")) for f in inputs]
     summary = summarise(loaded, target)
     parents = [d.attrs["dataset_id"] for d in loaded]

@@ -7,8 +7,6 @@ from ...analysis.janssen import fit
 from ...io import datasets
 from ...io.variables import variable, variables
 from ...pipeline.params import stage_code
-from ...plots.studies import janssen as draw
-from .columns import column, measure
 from .report import markdown
 
 _COLUMN_VARS = ("filled_mass", "bottom_force", "lateral_force", "column_weight",
@@ -25,6 +23,7 @@ def run_columns(out, side, heights, wall_friction, particle_friction=0.5, seed=1
                 max_time=20.0):
     """Settle the columns of one lateral wall friction, one per nominal fill height (in D),
     and write their measurements (``studies/janssen/mu{mu_w}.nc``)."""
+    from .columns import column, measure  # the engine (numba) for the jobs that settle
     rows = [measure(column(side, h, wall_friction, particle_friction, seed, max_time))
             for h in heights]
     data = {k: [r[k] for r in rows] for k in _COLUMN_VARS}
@@ -70,6 +69,7 @@ def janssen_dataset(columns):
 def run_summary(inputs, out_nc, out_md, out_png):
     """Join the column files ``inputs``, fit Janssen's saturation per wall friction and write
     ``janssen.nc``, its Markdown report and its figure."""
+    from ...plots.studies import janssen as draw  # matplotlib for the job that draws
     loaded = [datasets.open_dataset(f, "study-janssen-columns") for f in inputs]
     columns = datasets.concat(loaded, "column")
     columns.attrs = {k: loaded[0].attrs[k] for k in ("side", "particle_friction")}

@@ -10,7 +10,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...engine.engine import Engine
 from ...engine.walls import WallSet
 from ...model import generate
 from ...model.mapping import deep_merge
@@ -59,6 +58,7 @@ class StabilityCase:
         return self.particles() if self.particles is not None else generate.particles(self.scene)
 
     def engine(self, scene=None, dt=None, max_energy_jump=None):
+        from ...engine.engine import Engine  # numba for the jobs that run a case only
         p = self.make_particles()
         walls = WallSet.of_state(p) if "wall_labels" in p else None
         eng = Engine(scene or self.scene, p, walls, dt=dt,
@@ -128,6 +128,7 @@ def _settled_packing(scene):
     cache = {}
 
     def make():
+        from ...engine.engine import Engine
         if "state" not in cache:
             eng = Engine(scene, generate.particles(scene))
             eng.run(1.0, 0.01)
