@@ -1,5 +1,6 @@
 """What the paper's table and the stress field report: each quantity's name in the files, its
-long name and SI units, and how tables and figures show it.
+long name and SI units, and how tables and figures show it; and the integrator schemes'
+names in tables and figures.
 
 Units: SI (Pa, Pa m-1, degree, 1 for fractions); compression negative. Pure data, so that the
 variable table (:mod:`granular.io.variables`) and the writers use it without loading any
@@ -69,3 +70,7 @@ FIELD_QUANTITIES = (
 )
 """What a field shows (paper Figs. 9 and 10), on its mid-section (the grid plane y nearest
 the middle, as those figures): :func:`granular.analysis.field.field_quantities`."""
+
+
+SCHEME_LABELS = {"gear5": "Gear-5", "verlet": "Verlet"}
+"""The integrator schemes (``integrator.scheme``) as tables and figures name them."""

@@ -41,9 +41,6 @@ spheres. With 6 the bound sits just above 0.04 of the contact period for the pap
 What the settled packings and the paper's compaction measured: benchmarks/README.md, "Time
 step"."""
 
-SCHEME_LABELS = {"gear5": "Gear-5", "verlet": "Verlet"}
-"""The integrator schemes (``integrator.scheme``) as tables and figures name them."""
-
 DEFAULT_DT_FRACTION = {"gear5": 0.04, "verlet": 0.01}
 """``integrator.dt_fraction`` when the scene leaves it out (null): the study's recommendation
 (``results/studies/error_vs_runtime.md``): the largest tested fraction of the contact period

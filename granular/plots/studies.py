@@ -14,9 +14,8 @@ from matplotlib import ticker
 from matplotlib.lines import Line2D
 
 from ..analysis.janssen import apparent_mass
-from ..analysis.quantities import FIELD_QUANTITIES, QUANTITIES
+from ..analysis.quantities import FIELD_QUANTITIES, QUANTITIES, SCHEME_LABELS
 from ..analysis.tables import summary
-from ..model.timestep import SCHEME_LABELS
 from . import style as F
 from .style import plt
 

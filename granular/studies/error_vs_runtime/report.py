@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from ...model.timestep import SCHEME_LABELS
+from ...analysis.quantities import SCHEME_LABELS
 from .cases import QUANTITIES
 from .summary import CRITICAL, FIT_MAX_FRACTION, ROUNDOFF, TARGET, defaults_of
 
