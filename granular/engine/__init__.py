@@ -11,6 +11,8 @@
 - :mod:`~granular.engine.prefetch`    a software prefetch the contact kernels use at large N
 - :mod:`~granular.engine.status`      how a run ended: the kernels' enum and the failure types
 - :mod:`~granular.engine.walls`       the walls of a run as a scene or a state names them
+- :mod:`~granular.engine.initial`     the initial state of particles that touch nothing, without
+                                      the kernels
 - :mod:`~granular.engine.guard`       the guard (energy balance, failure messages) and the
                                       last good copy
 - :mod:`~granular.engine.engine`      the engine: set-up, running, snapshot and restore

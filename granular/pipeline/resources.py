@@ -1,6 +1,7 @@
 """What a workflow job asks a cluster scheduler for (workflow/profiles/slurm): threads, memory
 (MB) and wall time (minutes), from the scene alone, before anything runs."""
 
+from functools import lru_cache
 from math import ceil
 
 import numpy as np
@@ -55,10 +56,12 @@ def _representative_particles(scene):
     return position, velocity, radius, rho * sphere_volume(radius)
 
 
+@lru_cache(maxsize=4096)
 def time_step_estimate(scene):
     """The time step (s) a scene's run will take: its explicit ``dt``, or the ``auto`` one of
     :func:`granular.model.timestep.choose_dt` on :func:`_representative_particles` (the engine's
-    to within about 1 %)."""
+    to within about 1 %). Kept per scene object: a plan asks it of each scene for the
+    threads, resources and priority of each of its jobs."""
     if scene.integrator.dt != "auto":
         return float(scene.integrator.dt)
     return choose_dt(scene, *_representative_particles(scene))[0]
@@ -78,6 +81,26 @@ def job_threads(n_particles, core_seconds):
     if core_seconds < PARALLEL_MIN_SECONDS:
         return 1
     return max(1, min(MAX_JOB_THREADS, n_particles // PARTICLES_PER_THREAD))
+
+
+def kernel_seconds(scene, stage):
+    """One-core kernel time (s) a simulating stage may take: steps (simulated time /
+    :func:`time_step_estimate`) times particles over :data:`THROUGHPUT`."""
+    steps = simulated_time(scene, stage) / time_step_estimate(scene)
+    return steps * scene.n_particles / THROUGHPUT[bool(scene.frictional)]
+
+
+CHAIN = ("generate", "settle", "compact")
+"""The simulating stages of a scene, in the order they run."""
+
+
+def job_priority(scene, stage):
+    """Snakemake's ``priority:`` of a job of a simulating ``stage``: the one-core kernel
+    seconds of it and of the stages after it on its scene (:func:`kernel_seconds`), so that
+    of the jobs ready the start of the longest chain runs first (the large settles overlap
+    the short jobs instead of running last, one after another). Whole seconds."""
+    rest = CHAIN[CHAIN.index(stage):]
+    return int(round(sum(kernel_seconds(scene, s) for s in rest)))
 
 
 def job_resources(scene, stage, attempt=1):
@@ -107,8 +130,7 @@ def job_resources(scene, stage, attempt=1):
     need = memory_estimate(n, frictional, len(scene.box.walls) + 1)
     threads = 1
     if STAGES[stage].resources == "simulation":
-        steps = simulated_time(scene, stage) / time_step_estimate(scene)
-        core_seconds = steps * n / THROUGHPUT[frictional]
+        core_seconds = kernel_seconds(scene, stage)
         threads = job_threads(n, core_seconds)
         seconds = STARTUP_S + RUNTIME_SAFETY * core_seconds
     else:

@@ -70,6 +70,25 @@ def test_bigger_scene_asks_for_more_time_and_memory():
     assert mem <= b["mem_mb"] < mem + 100
 
 
+def test_the_longest_chain_starts_first():
+    """A job's priority is the kernel seconds left on its scene's chain: generate and settle
+    carry the settle and the compaction, the compaction itself alone; ten times the
+    particles (same density, so the same dt) is ten times the priority."""
+    small, big = (_scene(particles={"count": n, "total_mass": None}) for n in (20_000, 200_000))
+    for scene in (small, big):
+        gen, settle, compact = (resources.job_priority(scene, s)
+                                for s in ("generate", "settle", "compact"))
+        dt = resources.time_step_estimate(scene)
+        n, rate = scene.n_particles, resources.THROUGHPUT[False]
+        assert compact == round(scene.compact.duration / dt * n / rate)
+        assert gen == settle == round((scene.settle.max_time + scene.compact.duration)
+                                      / dt * n / rate)
+        assert settle > compact > 0
+    assert resources.time_step_estimate(big) == resources.time_step_estimate(small)
+    ratio = resources.job_priority(big, "settle") / resources.job_priority(small, "settle")
+    assert ratio == pytest.approx(10.0, rel=1e-3)
+
+
 def test_long_runs_of_large_scenes_ask_for_threads():
     """One thread per PARTICLES_PER_THREAD particles for a job whose one-core kernel time
     passes PARALLEL_MIN_SECONDS, capped at MAX_JOB_THREADS; short or small jobs stay serial

@@ -8,7 +8,7 @@ from snakemake.utils import validate
 
 from granular.pipeline.plan import plan
 from granular.pipeline.registry import STAGES
-from granular.pipeline.resources import job_resources
+from granular.pipeline.resources import job_priority, job_resources
 
 validate(config, "../schemas/config.schema.yaml")
 
@@ -84,3 +84,8 @@ def resources_of(stage):
         )[key]
 
     return {key: entry(key) for key in ("mem_mb", "runtime")}
+
+
+def priority_of(stage):
+    """`priority:` of a job of a simulating stage: its scene's chain's kernel seconds."""
+    return lambda wildcards: job_priority(PLAN.scenes[wildcards.scene], stage)

@@ -8,6 +8,7 @@ rule generate:
         log_of("generate"),
     benchmark:
         benchmark_of("generate")
+    priority: priority_of("generate")
     threads: threads_of("generate")
     resources:
         **resources_of("generate"),
@@ -26,6 +27,7 @@ rule settle:
         log_of("settle"),
     benchmark:
         benchmark_of("settle")
+    priority: priority_of("settle")
     threads: threads_of("settle")
     resources:
         **resources_of("settle"),
@@ -44,6 +46,7 @@ rule compact:
         log_of("compact"),
     benchmark:
         benchmark_of("compact")
+    priority: priority_of("compact")
     threads: threads_of("compact")
     resources:
         **resources_of("compact"),
