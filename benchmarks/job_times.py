@@ -1,0 +1,93 @@
+"""Where a workflow's time goes, job by job: each rule's median seconds from Snakemake's own
+benchmark files (``<results>/**/benchmarks/*.tsv``, column ``s``), for one or two runs.
+
+    python benchmarks/job_times.py RESULTS [RESULTS_AFTER]
+    python benchmarks/job_times.py --run OLD_TREE NEW_TREE [--configfile config/smoke.yaml]
+
+With ``--run`` it first runs the workflow of each tree (a checkout's root; its package is
+imported through ``PYTHONPATH``) into a fresh folder, old first, ``-c 2``, timing each run's
+wall clock, so both are measured on the same machine in the same session. Figures are one
+rule (``figure``); the studies' benchmark files are named by their study. Prints (and saves,
+``record.py``) one line per rule: ``{"rule", "jobs", "median_s", "total_s"}`` for each run
+and, with two, ``"after_over_before"``; then a ``"summary"`` line with the job-seconds and,
+with ``--run``, the wall times.
+"""
+
+import argparse
+import collections
+import csv
+import glob
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+from record import Record  # noqa: E402
+
+
+def rule_seconds(results):
+    """``{rule: [seconds of each job]}`` from the benchmark files under ``results``."""
+    found = collections.defaultdict(list)
+    for path in glob.glob(os.path.join(results, "**", "benchmarks", "*.tsv"), recursive=True):
+        rule = os.path.splitext(os.path.basename(path))[0]
+        if os.sep + "figures" in path or rule.startswith("fig"):
+            rule = "figure"
+        with open(path, newline="") as fh:
+            found[rule] += [float(row["s"]) for row in csv.DictReader(fh, delimiter="\t")]
+    return found
+
+
+def run_workflow(tree, results, configfile):
+    """Wall seconds of ``snakemake -c 2`` of ``tree`` writing into ``results``."""
+    env = dict(os.environ, PYTHONPATH=os.path.abspath(tree))
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "snakemake", "-c", "2", "--configfile", configfile,
+                    "--config", f"results={results}", "--quiet"], cwd=tree, env=env,
+                   check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("folders", nargs="+", help="results folders, or with --run two trees")
+    ap.add_argument("--run", action="store_true", help="run the workflow of each tree first")
+    ap.add_argument("--configfile", default="config/smoke.yaml")
+    args = ap.parse_args()
+    if len(args.folders) > 2:
+        ap.error("one or two folders")
+    walls = []
+    with tempfile.TemporaryDirectory() as tmp:
+        folders = args.folders
+        if args.run:
+            folders = []
+            for k, tree in enumerate(args.folders):
+                out = os.path.join(tmp, f"run{k}")
+                walls.append(run_workflow(tree, out, args.configfile))
+                folders.append(out)
+        runs = [rule_seconds(f) for f in folders]
+    with Record("job_times") as rec:
+        for rule in sorted(set().union(*runs)):
+            line = {"rule": rule}
+            for k, r in enumerate(runs):
+                tag = "" if len(runs) == 1 else ("_before", "_after")[k]
+                s = r.get(rule, [])
+                line.update({f"jobs{tag}": len(s),
+                             f"median_s{tag}": round(statistics.median(s), 2) if s else None,
+                             f"total_s{tag}": round(sum(s), 1)})
+            if len(runs) == 2 and line["median_s_before"] and line["median_s_after"]:
+                line["after_over_before"] = round(line["median_s_after"]
+                                                  / line["median_s_before"], 2)
+            rec.line(line)
+        summary = {"summary": True, "folders": args.folders, "configfile": args.configfile,
+                   "job_seconds": [round(sum(map(sum, r.values())), 1) for r in runs]}
+        if walls:
+            summary["wall_s"] = [round(w, 1) for w in walls]
+        rec.line(summary)
+
+
+if __name__ == "__main__":
+    main()
