@@ -148,8 +148,7 @@ def test_default_is_one_thread():
 
 
 def test_set_threads_is_honoured():
-    assert simulation.set_threads is parallel.set_threads
-    assert simulation.set_threads(2) == 2
+    assert simulation.set_threads(2) == 2           # the stages' call sets the kernels' count
     assert parallel.threads() == 2
     assert numba.get_num_threads() == min(2, numba.config.NUMBA_NUM_THREADS)
     scene, p = packing(n_side=3)
