@@ -104,18 +104,22 @@ def test_a_script_starts_without_numba_and_without_matplotlib_unless_it_draws():
     import sys
     probe = ("import sys\n{imports}\nprint(' '.join(m for m in ('numba', 'matplotlib', "
              "'granular.engine.engine') if m in sys.modules))")
-    procs = {}
+    imports_of, procs = {}, {}
     for key, stage in STAGES.items():
         if stage.scope == "cli":                 # no rule, no script
             continue
         text = (ROOT / "workflow" / "scripts" / stage.script).read_text()
-        imports = "\n".join(line for line in text.splitlines()
-                            if line.startswith(("import ", "from ")))
-        procs[key] = subprocess.Popen([sys.executable, "-c", probe.format(imports=imports)],
-                                      stdout=subprocess.PIPE, text=True, cwd=ROOT)
-    for key, proc in procs.items():
-        loaded = set(proc.communicate(timeout=300)[0].split())
-        assert proc.returncode == 0, key
+        imports_of[key] = "\n".join(sorted(line for line in text.splitlines()
+                                           if line.startswith(("import ", "from "))))
+    for imports in set(imports_of.values()):     # one process for scripts importing alike
+        procs[imports] = subprocess.Popen([sys.executable, "-c", probe.format(imports=imports)],
+                                          stdout=subprocess.PIPE, text=True, cwd=ROOT)
+    loaded_by = {}
+    for imports, proc in procs.items():
+        loaded_by[imports] = set(proc.communicate(timeout=300)[0].split())
+        assert proc.returncode == 0, imports
+    for key, imports in imports_of.items():
+        loaded = loaded_by[imports]
         draws = any(t.endswith(".png") for t in STAGES[key].outputs.values())
         assert "numba" not in loaded and "granular.engine.engine" not in loaded, key
         assert ("matplotlib" in loaded) <= draws, key
