@@ -29,13 +29,16 @@ sys.path.insert(0, HERE)
 from record import Record  # noqa: E402
 
 
-def rule_seconds(results):
-    """``{rule: [seconds of each job]}`` from the benchmark files under ``results``."""
+def rule_seconds(results, exclude=("smoke",)):
+    """``{rule: [seconds of each job]}`` from the benchmark files under ``results``, but for
+    the top folders ``exclude`` (the smoke run's, ``results/smoke``, inside the default's)."""
     found = collections.defaultdict(list)
     for path in glob.glob(os.path.join(results, "**", "benchmarks", "*.tsv"), recursive=True):
         rule = os.path.splitext(os.path.basename(path))[0]
         if os.sep + "figures" in path or rule.startswith("fig"):
             rule = "figure"
+        if os.path.relpath(path, results).split(os.sep)[0] in exclude:
+            continue
         with open(path, newline="") as fh:
             found[rule] += [float(row["s"]) for row in csv.DictReader(fh, delimiter="\t")]
     return found
@@ -82,10 +85,10 @@ def main():
                 line["after_over_before"] = round(line["median_s_after"]
                                                   / line["median_s_before"], 2)
             rec.line(line)
-        summary = {"summary": True, "folders": args.folders, "configfile": args.configfile,
+        summary = {"summary": True, "folders": args.folders,
                    "job_seconds": [round(sum(map(sum, r.values())), 1) for r in runs]}
         if walls:
-            summary["wall_s"] = [round(w, 1) for w in walls]
+            summary.update(configfile=args.configfile, wall_s=[round(w, 1) for w in walls])
         rec.line(summary)
 
 
