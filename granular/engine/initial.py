@@ -6,15 +6,14 @@ An engine's first force evaluation of such particles finds no contact, so its fu
 zero wall forces and the walls where the scene puts them. :func:`contact_free_state` builds
 that state directly, bit for bit, when every pair and every particle-wall gap is clearly
 open; where one is within a relative :data:`MARGIN` of touching (or a value is not finite),
-it returns None and the engine decides, as its kernels round. This module does not import
-numba, so a job that only generates starts in a fraction of a second.
+it returns None and the engine decides, as its kernels round. This module imports neither
+numba nor, for generated spheres, scipy's tree, so a job that only generates starts in a
+fraction of a second.
 
 Units: SI (m, m/s, kg, N). Walls: a wall's plane is ``n . x = offset`` with its inward normal
 ``n`` (:mod:`granular.engine.contact`); a particle touches it when its centre is closer than
 its radius.
 """
-
-import itertools
 
 import numpy as np
 
@@ -40,11 +39,8 @@ def contact_free_state(scene, particles):
     gap = pos @ walls.normal.T - walls.offset             # (n, walls) centre-to-plane (m)
     if (gap <= radius[:, None] * (1.0 + MARGIN)).any():
         return None
-    if len(radius) > 1:
-        i, j = close_pairs(pos, 2.0 * float(radius.max()) * (1.0 + 2.0 * MARGIN))
-        d2 = ((pos[i] - pos[j]) ** 2).sum(axis=1)
-        if (d2 <= ((radius[i] + radius[j]) * (1.0 + MARGIN)) ** 2).any():
-            return None
+    if len(radius) > 1 and not _pairs_apart(scene, pos, radius):
+        return None
     choose_dt(scene, pos, particles["velocity"], radius, particles["mass"])
     nw = len(walls.labels)
     state = {k: np.array(particles[k], dtype=float) for k in
@@ -58,30 +54,15 @@ def contact_free_state(scene, particles):
     return state
 
 
-_OFFSETS = np.array(list(itertools.product((-1, 0, 1), repeat=3)), dtype=np.int64)
-
-
-def close_pairs(pos, reach):
-    """Index arrays ``(i, j)``, ``i < j``, of every pair of the points ``pos`` (n, 3) closer
-    than ``reach`` (m), and of some farther ones: the pairs in the same or adjacent cells of
-    a grid of cells ``reach`` wide (numpy only; scipy's trees cost more to import than this
-    takes for a million pairs)."""
-    n = len(pos)
-    q = np.floor((pos - pos.min(axis=0)) / reach).astype(np.int64) + 1
-    dims = q.max(axis=0) + 2                      # a layer of empty cells on either side
-    stride = np.array([dims[1] * dims[2], dims[2], 1], dtype=np.int64)
-    key = q @ stride
-    order = np.argsort(key, kind="stable")
-    sorted_key = key[order]
-    found_i, found_j = [], []
-    for off in _OFFSETS @ stride:
-        lo = np.searchsorted(sorted_key, key + off, side="left")
-        count = np.searchsorted(sorted_key, key + off, side="right") - lo
-        total = int(count.sum())
-        i = np.repeat(np.arange(n), count)
-        within = np.arange(total) - np.repeat(np.cumsum(count) - count, count)
-        j = order[np.repeat(lo, count) + within]
-        keep = i < j
-        found_i.append(i[keep])
-        found_j.append(j[keep])
-    return np.concatenate(found_i), np.concatenate(found_j)
+def _pairs_apart(scene, pos, radius):
+    """Whether every two spheres are more than :data:`MARGIN` apart. Generated spheres sit at
+    the centres of cells ``particles.cell_size`` wide
+    (:func:`granular.model.generate.grid_centres`), so the closest two are a cell apart;
+    explicit ones are searched with scipy's tree, as the scene's own overlap check does."""
+    reach = 2.0 * float(radius.max()) * (1.0 + 2.0 * MARGIN)
+    if scene.particles.explicit is None:
+        return scene.particles.cell_size > reach
+    from scipy.spatial import cKDTree  # imported already by the explicit scene's check
+    i, j = cKDTree(pos).query_pairs(reach, output_type="ndarray").T.reshape(2, -1)
+    d2 = ((pos[i] - pos[j]) ** 2).sum(axis=1)
+    return not (d2 <= ((radius[i] + radius[j]) * (1.0 + MARGIN)) ** 2).any()

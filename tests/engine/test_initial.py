@@ -1,14 +1,12 @@
 """The initial state without the kernels (granular.engine.initial): for particles that touch
 nothing it is the engine's own full state bit for bit; where anything touches or nearly does,
-it leaves the decision to the engine; its pair search misses no close pair."""
+it leaves the decision to the engine, a touching pair among many included."""
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from granular.engine.engine import Engine
-from granular.engine.initial import MARGIN, close_pairs, contact_free_state
+from granular.engine.initial import MARGIN, contact_free_state
 from granular.io import datasets
 from granular.model import generate
 from granular.model.scene import Scene
@@ -77,12 +75,45 @@ def test_a_refused_time_step_is_refused_here_too():
         contact_free_state(scene, generate.particles(scene))
 
 
-@settings(max_examples=60, deadline=None)
-@given(n=st.integers(2, 120), reach=st.floats(0.02, 0.6), seed=st.integers(0, 2 ** 16))
-def test_close_pairs_finds_every_pair_within_reach(n, reach, seed):
-    pos = np.random.default_rng(seed).uniform(-1.0, 1.0, (n, 3))
-    i, j = close_pairs(pos, reach)
-    assert (i < j).all() and len(set(zip(i, j))) == len(i)
-    d = np.linalg.norm(pos[:, None] - pos[None], axis=2)
-    want = {(a, b) for a, b in zip(*np.nonzero(np.triu(d < reach, 1)))}
-    assert want <= set(zip(i.tolist(), j.tolist()))
+@pytest.mark.parametrize("gap", [0.0, 0.5 * MARGIN])
+def test_a_grid_of_touching_cells_is_left_to_the_engine(gap):
+    """Generated spheres of the cell's diameter touch their neighbours a cell away."""
+    r = 0.05
+    scene = Scene.from_mapping({"name": "grid", "particles": {
+        "radius_min": r, "radius_max": r, "cell_size": 2 * r * (1 + gap)}})
+    assert contact_free_state(scene, generate.particles(scene)) is None
+
+
+def test_a_grid_just_apart_gives_the_engines_full_state():
+    r = 0.05
+    scene = Scene.from_mapping({"name": "grid", "particles": {
+        "radius_min": r, "radius_max": r, "cell_size": 2 * r * (1 + 4 * MARGIN)}})
+    particles = generate.particles(scene)
+    state = contact_free_state(scene, particles)
+    assert state is not None
+    assert_same_dataset(datasets.state_dataset(state),
+                        datasets.state_dataset(Engine(scene, particles).full_state()))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_one_near_pair_among_many_explicit_spheres_is_found(seed):
+    """Spheres scattered well apart, and one pair anywhere among them within MARGIN of
+    touching: the search finds it; without that pair the state is the engine's."""
+    rng = np.random.default_rng(seed)
+    r = 0.02
+    centres = (np.stack(np.meshgrid(*[np.arange(6)] * 3, indexing="ij"), -1).reshape(-1, 3)
+               * 0.1 + 0.1 + rng.uniform(-0.02, 0.02, (216, 3)))
+    k = int(rng.integers(len(centres)))
+    direction = rng.standard_normal(3)
+    near = centres[k] + 2 * r * (1 + 0.5 * MARGIN) * direction / np.linalg.norm(direction)
+    for position, expect_none in ((np.vstack([centres, near]), True), (centres, False)):
+        scene = Scene.from_mapping({
+            "name": "scattered", "particles": {"explicit": {
+                "position": position.tolist(), "radius": r, "overlap_tolerance": 0.5}},
+            "box": {"lower": [0.0, 0.0, 0.0], "upper": [0.8, 0.8, None], "walls": ["z_min"]}})
+        particles = generate.explicit_particles(scene)
+        state = contact_free_state(scene, particles)
+        assert (state is None) == expect_none
+        if state is not None:
+            assert_same_dataset(datasets.state_dataset(state),
+                                datasets.state_dataset(Engine(scene, particles).full_state()))
