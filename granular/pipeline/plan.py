@@ -32,10 +32,11 @@ from dataclasses import dataclass, field, replace
 from ..model.scene import Scene, SceneError
 from ..model.sweep import case_scene, cases
 from .params import parameters, stage_code
-from .registry import SCENE_FILES, STAGES
+from .registry import SCENE_FILES, SIMULATION_CHAIN, STAGES
 
-CHAIN = ("initial", "settled", "compaction")
-"""The files of the simulation stages, each from the one before: generate, settle, compact."""
+CHAIN = tuple(STAGES[k].makes for k in SIMULATION_CHAIN)
+"""The files of the simulation stages, each from the one before: initial, settled,
+compaction."""
 
 
 class ConfigError(SceneError):

@@ -186,6 +186,11 @@ SIMULATED_STAGES = tuple(k for k, s in STAGES.items() if s.simulates)
 SCENE_FILES = {s.makes: k for k, s in STAGES.items() if s.makes}
 """Scene file (``initial``, ``settled``, ...) -> the stage that makes it."""
 
+SIMULATION_CHAIN = tuple(k for k, s in STAGES.items()
+                         if s.scope == "scene" and s.resources == "simulation")
+"""A scene's simulation stages in the order they run, each from the one before: generate,
+settle, compact."""
+
 
 def rule_stage(rule):
     """The :class:`Stage` of the workflow rule named ``rule``."""

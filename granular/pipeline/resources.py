@@ -9,7 +9,7 @@ import numpy as np
 from ..model.generate import explicit_particles, sphere_volume
 from ..model.memory import memory_estimate
 from ..model.timestep import choose_dt
-from .registry import STAGES
+from .registry import SIMULATION_CHAIN, STAGES
 
 THROUGHPUT = {True: 5.0e6, False: 1.3e7}
 """Particle-steps per second and core of the Gear-5 kernels, frictional (True) and
@@ -90,16 +90,12 @@ def kernel_seconds(scene, stage):
     return steps * scene.n_particles / THROUGHPUT[bool(scene.frictional)]
 
 
-CHAIN = ("generate", "settle", "compact")
-"""The simulating stages of a scene, in the order they run."""
-
-
 def job_priority(scene, stage):
     """Snakemake's ``priority:`` of a job of a simulating ``stage``: the one-core kernel
     seconds of it and of the stages after it on its scene (:func:`kernel_seconds`), so that
     of the jobs ready the start of the longest chain runs first (the large settles overlap
     the short jobs instead of running last, one after another). Whole seconds."""
-    rest = CHAIN[CHAIN.index(stage):]
+    rest = SIMULATION_CHAIN[SIMULATION_CHAIN.index(stage):]
     return int(round(sum(kernel_seconds(scene, s) for s in rest)))
 
 
