@@ -19,6 +19,7 @@ import hashlib
 import json
 import os
 import tempfile
+from functools import lru_cache
 from pathlib import Path
 from typing import NamedTuple, Optional
 
@@ -97,9 +98,22 @@ def imports_top(path, top, tree=None):
     return False
 
 
+def signature(root):
+    """``(path, mtime, size)`` of every source under ``root``: the in-process cache key that
+    makes an edited source be read again."""
+    return tuple((str(p), st.st_mtime_ns, st.st_size)
+                 for p in sorted(Path(root).rglob("*.py")) for st in (p.stat(),))
+
+
 def digest(root):
     """16 hex digits of the SHA-256 of every source (``*.py``) under ``root``: paths and
-    contents."""
+    contents. Read once a process while the sources stay as they are (:func:`signature`):
+    the kernels' cache key and the code fingerprints both ask for it."""
+    return _digest(str(root), signature(root))
+
+
+@lru_cache(maxsize=8)
+def _digest(root, signature):
     h = hashlib.sha256()
     for p in sorted(Path(root).rglob("*.py")):
         h.update(p.relative_to(root).as_posix().encode() + b"\0" + p.read_bytes() + b"\0")

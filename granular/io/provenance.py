@@ -32,7 +32,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import NamedTuple
 
-from ..sources import DigestStore, digest, imports, module_paths
+from ..sources import DigestStore, digest, imports, module_paths, signature
 
 PACKAGE = Path(__file__).resolve().parents[1]
 """The package folder whose sources are fingerprinted (``granular/``)."""
@@ -86,16 +86,9 @@ class _Module:
                                      else (sub, None) if sub in modules else (i.module, i.name))
 
 
-def _signature(root):
-    """``(path, mtime, size)`` of every source under ``root``: the cache key that makes an
-    edited source be read again."""
-    return tuple((str(p), st.st_mtime_ns, st.st_size)
-                 for p in sorted(Path(root).rglob("*.py")) for st in (p.stat(),))
-
-
 def _modules(root):
     """``{module name: _Module}`` of every module under the package folder ``root``."""
-    return _parsed(str(root), _signature(root))
+    return _parsed(str(root), signature(root))
 
 
 @lru_cache(maxsize=8)
@@ -172,12 +165,12 @@ def units(*entries, root=PACKAGE):
 def fingerprint(*entries, root=PACKAGE):
     """16 hex digits of the SHA-256 of the definitions the entry points depend on
     (:func:`units`), each by its syntax tree without docstrings."""
-    return _fingerprint(entries, str(root), _signature(root))
+    return _fingerprint(entries, str(root), signature(root))
 
 
 @lru_cache(maxsize=256)
 def _fingerprint(entries, root, signature):
-    store = DigestStore(root, "fingerprints", _digest(root, signature))
+    store = DigestStore(root, "fingerprints", digest(root))
     key = " ".join(entries)
     found = store.get(key)
     if found is None:
@@ -192,12 +185,6 @@ def _computed(entries, root):
         h.update(f"{module}:{name}\n".encode())
         h.update(_unit_hash(modules[module], name))
     return h.hexdigest()[:16]
-
-
-@lru_cache(maxsize=8)
-def _digest(root, signature):
-    """The :func:`granular.sources.digest` of ``root`` (``signature`` keys this cache)."""
-    return digest(root)
 
 
 def _unit_hash(module, name):

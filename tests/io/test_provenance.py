@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from granular import sources
 from granular.io import datasets, provenance
 from granular.pipeline.params import STAGE_CODE, stage_code
 
@@ -113,7 +114,7 @@ def test_an_edit_to_the_stage_registry_changes_no_fingerprint_but_the_marker_mat
 
 
 def _clear_caches():
-    for f in (provenance._fingerprint, provenance._digest, provenance._parsed):
+    for f in (provenance._fingerprint, sources._digest, provenance._parsed):
         f.cache_clear()
 
 
