@@ -8,6 +8,8 @@ The package by layer; imports run downwards only (docs/architecture.md):
 - :mod:`granular.analysis`  stress (Eq. 1, Eq. 2), exact volumes, representative spheres, field,
   tables, Janssen's fit
 - :mod:`granular.engine`    the DEM engine and its numba kernels (the only user of numba)
+- :mod:`granular.lammps`    LAMMPS as a second engine under MPI; the one reader of LAMMPS and
+  LIGGGHTS dumps, for its runs and for imports (beside the engine)
 - :mod:`granular.io`        datasets (contract, provenance, atomic writes), catalog, ParaView
 - :mod:`granular.plots`     the paper's figures, sweep and study figures
 - :mod:`granular.pipeline`  the file-to-file stages the workflow runs, checkpoints, the plan

@@ -5,7 +5,9 @@ under a results folder (and writes ``DIR/catalog.csv``; with ``--stale`` only th
 code other than the installed one); ``granular lineage FILE [--results DIR]`` prints the
 chain of datasets a file (or figure) was made from, with their parameters and code; ``granular vtp
 STATE.nc OUT.vtp [--walls WALLS.vtp]`` converts a state for ParaView
-(:mod:`granular.io.paraview`).
+(:mod:`granular.io.paraview`). ``granular import lammps|liggghts --atoms A --pairs P --scene S
+--out OUT.nc`` reads another code's dumps into a state or compaction file
+(:mod:`granular.pipeline.imported`; ``--help`` prints the dump lines to paste into a deck).
 
 Progress of a long run (simulated time, steps per second, kinetic energy) goes to the terminal
 and, with ``--log FILE``, to a log file as well. Errors in the scene or in an input file are
@@ -120,6 +122,31 @@ def _vtp(args):
              f" and {args.walls}" if args.walls else "")
 
 
+def _import(args):
+    """``granular import lammps|liggghts``: dumps of a run made elsewhere as a dataset."""
+    from .lammps.dumps import DumpError
+    from .pipeline.imported import run_import
+    scene = Scene.from_yaml(args.scene) if args.scene else Scene.from_mapping({})
+    try:
+        did = run_import(args.kind, scene, args.atoms, args.pairs, args.out, args.dt)
+    except DumpError as err:
+        log.error("%s", err)
+        return 2
+    log.info("wrote %s (dataset_id %s)", args.out, did)
+    return 0
+
+
+def _import_recipes():
+    from .lammps import dumps, imports
+    return ("The dumps these lines write (paste them into the deck; N the interval in steps, "
+            "one fix wall/gran per wall, its id the wall's label: x_min, ..., z_max):\n\n"
+            f"LAMMPS:\n{dumps.PAIR_RECIPE}\n{dumps.ATOM_RECIPE}\n"
+            "(each wall: fix <wall> all wall/gran granular ... <wall plane> contacts)\n\n"
+            f"LIGGGHTS 3.8:\n{imports.LIGGGHTS_PAIR_RECIPE}\n{imports.LIGGGHTS_ATOM_RECIPE}\n\n"
+            "One atom dump and one pair dump make a state file (settled.nc's variables); a "
+            "series (globs, quoted) makes a compaction file. docs/lammps.md has the details.")
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(prog="granular", description=__doc__.splitlines()[0])
     p.add_argument("--version", action="version", version=f"granular {__version__}")
@@ -152,11 +179,23 @@ def main(argv=None):
     v.add_argument("state", help="state file (initial.nc, settled.nc, compaction.nc)")
     v.add_argument("out", help="output .vtp file")
     v.add_argument("--walls", help="also write the box walls (quads) to this .vtp file")
+    m = sub.add_parser("import", help="another code's run (LAMMPS, LIGGGHTS dumps) as a "
+                       "dataset", epilog=_import_recipes(),
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    m.add_argument("kind", choices=["lammps", "liggghts"], help="the code that wrote the dumps")
+    m.add_argument("--atoms", required=True,
+                   help="atom dump (custom), or a quoted glob of a series")
+    m.add_argument("--pairs", required=True,
+                   help="pair dump (local), or a quoted glob of a series")
+    m.add_argument("--scene", help="scene YAML file: the box, its walls and the law (default: "
+                   "the paper's)")
+    m.add_argument("--out", required=True, help="output netCDF file")
+    m.add_argument("--dt", type=float, help="time step (s), for dumps without ITEM: TIME")
     args = p.parse_args(argv)
     handlers = _setup_logging(getattr(args, "log", None), getattr(args, "quiet", False))
     try:
-        status = {"run": _run, "catalog": _catalog, "lineage": _lineage,
-                  "vtp": _vtp}[args.command](args)
+        status = {"run": _run, "catalog": _catalog, "lineage": _lineage, "vtp": _vtp,
+                  "import": _import}[args.command](args)
     except (SceneError, TimeStepError, DatasetError, ResourceError) as err:
         log.error("%s", err)
         return 2

@@ -30,18 +30,19 @@ ALLOWED = {
     "model": set(BASE),
     "analysis": {"model"} | BASE,
     "engine": {"model", "analysis"} | BASE,
+    "lammps": {"model", "analysis", "engine"} | BASE,
     "io": {"model", "analysis"} | BASE,
     "plots": {"model", "analysis", "io"} | BASE,
-    "pipeline": {"model", "analysis", "engine", "io", "plots"} | BASE,
-    "studies": {"model", "analysis", "engine", "io", "plots", "pipeline"} | BASE,
-    "cli": {"model", "analysis", "engine", "io", "plots", "pipeline", "studies"} | BASE,
+    "pipeline": {"model", "analysis", "engine", "lammps", "io", "plots"} | BASE,
+    "studies": {"model", "analysis", "engine", "lammps", "io", "plots", "pipeline"} | BASE,
+    "cli": {"model", "analysis", "engine", "lammps", "io", "plots", "pipeline", "studies"} | BASE,
 }
 """Layer -> the layers it may import (its own always, and the top package for its version)."""
 
 NUMBA_FREE = ("sources", "analysis", "io", "plots", "model", "pipeline.postprocess",
               "pipeline.figures", "pipeline.params", "pipeline.plan", "pipeline.registry",
               "pipeline.resources",
-              "pipeline.logs")
+              "pipeline.logs", "lammps.deck", "lammps.dumps")
 """Modules (or whole layers) that must not reach the engine or numba, however indirectly."""
 
 

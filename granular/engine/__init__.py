@@ -17,6 +17,7 @@
                                       last good copy
 - :mod:`~granular.engine.engine`      the engine: set-up, running, snapshot and restore
 - :mod:`~granular.engine.runs`        the paper's settle and compact stages in memory
+- :mod:`~granular.engine.results`     what the stages return, whichever engine ran them
 - :mod:`~granular.engine.cache`       numba's cache folder, keyed by the kernels' sources
 - :mod:`~granular.engine.allocator`   large arrays kept in their own mappings
 

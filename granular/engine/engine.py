@@ -16,20 +16,19 @@ rebuild in :mod:`granular.engine.neighbours`.
 """
 
 import logging
-import math
 
 import numpy as np
 
 from ..model.generate import explicit_particles
 from ..model.materials import pair_coefficients, wall_coefficients
 from ..model.scene import WALL_LABELS, Scene, wall_sign
-from ..model.timestep import choose_dt
+from ..model.timestep import align_dt, choose_dt
 from . import allocator, cache, neighbours, parallel, state
 from .contact import count_contacts, forces
 from .guard import GOOD, Guard
 from .integrate import SCHEMES, advance, kinetic_energy
 from .status import Failure, InstabilityError, SettleError, SimulationError, Status
-from .walls import WallSet
+from .walls import WallSet, touching
 
 __all__ = ["COUNTERS", "Engine", "Failure", "InstabilityError", "SettleError",
            "SimulationError", "WallSet"]
@@ -80,9 +79,7 @@ class Engine(Guard):
             if self.time_scales.wall_limited and scene.integrator.dt == "auto":
                 log.info("dt: auto = %.3g s, %s", dt, self.time_scales.limited_by())
             if align is not None and scene.integrator.dt == "auto":
-                # a whole number of steps per sample: samples, snapshots and the end of a
-                # stage fall on their nominal times (the step only gets smaller)
-                dt = align / math.ceil(align / dt * (1.0 - 1e-12))
+                dt = align_dt(dt, align)
         # the list's skin (m) grows while particles move fast (neighbours.adaptive_skin)
         skin_min = (scene.integrator.skin if scene.integrator.skin is not None
                     else _DEFAULT_SKIN * float(p.radius.max()))
@@ -202,15 +199,7 @@ class Engine(Guard):
         """Add (or move) wall ``label`` so that it touches the outermost particle, moving at
         ``velocity_along_axis`` (m/s, signed along its axis); stage time restarts at 0."""
         ax = _AXIS[label[0]]
-        top = label.endswith("max")
-        x = self.particles.pos[:, ax]
-        radius = self.particles.radius
-        touch = (x + radius).max() if top else (x - radius).min()
-        # the overlap the kernels compute, R - |x - wall|, must not come out a rounding error
-        # above zero: at h > 0 the dashpot would already push with gamma m v_n
-        away = np.inf if top else -np.inf
-        while (radius - ((touch - x) if top else (x - touch))).max() > 0.0:
-            touch = np.nextafter(touch, away)
+        touch = touching(label, self.particles.pos, self.particles.radius)
         labels = list(self.wallset.labels)
         position = list(self.walls_position_now())
         velocity = list(self.wallset.velocity)

@@ -22,6 +22,7 @@ from ..analysis import stress
 from ..model import generate
 from ..model.scene import WALL_LABELS
 from .engine import Engine
+from .results import CompactResult, SettleResult, not_settled
 from .status import SettleError
 from .walls import WallSet
 
@@ -64,16 +65,6 @@ def _resume(scene, checkpoint):
         return None
 
 
-@dataclass
-class SettleResult:
-    state: dict                 # the settled state (full_state)
-    time: np.ndarray            # sample times (s)
-    kinetic_energy: np.ndarray  # J at each sample, translation and rotation
-    translational_energy: np.ndarray  # J at each sample, translation only
-    snapshots: dict             # requested time -> (actual time, positions (N,3))
-    dt: float
-
-
 def settle(scene, particles=None, progress_every=5.0, checkpoint=None):
     """Stage 1: settle under gravity until the kinetic energy (``settle.energy``: total or
     translational) stays below ``settle.kinetic_energy_threshold`` for a trailing
@@ -98,13 +89,9 @@ def settle(scene, particles=None, progress_every=5.0, checkpoint=None):
         eng = Engine(scene, particles, align=s.sample_interval)
         times, kes, trans = [0.0], [eng.ke], [_translational(eng)]
         snaps = {t: (0.0, eng.particles.pos.copy()) for t in pending if t <= 0.0}
-    win = max(1, int(round(s.window / s.sample_interval)))
     prog = Progress("settle", eng.n, s.max_time, progress_every)
 
     judged = trans if s.energy == "translational" else kes
-
-    def settled():
-        return len(judged) > win and max(judged[-win - 1:]) < s.kinetic_energy_threshold
 
     def on_sample(e):
         times.append(e.time)
@@ -112,7 +99,7 @@ def settle(scene, particles=None, progress_every=5.0, checkpoint=None):
         trans.append(_translational(e))
         for t in [t for t in pending if t not in snaps and e.time >= t - 0.5 * e.dt]:
             snaps[t] = (e.time, e.particles.pos.copy())
-        done = e.time >= max(s.window, *pending, 0.0) - 0.5 * e.dt and settled()
+        done = s.done(e.time, e.dt, judged)
         if not done and checkpoint is not None and checkpoint.due(e.time, e.dt):
             req = sorted(snaps)
             checkpoint.save(e.snapshot(), {
@@ -124,16 +111,8 @@ def settle(scene, particles=None, progress_every=5.0, checkpoint=None):
 
     eng.run(0.0, s.sample_interval, on_sample, prog, end_step=int(round(s.max_time / eng.dt)))
     prog.update(eng.time, eng.step, eng.ke, force=True)
-    if not settled():
-        raise SettleError(
-            f"settling did not finish: after settle.max_time = {s.max_time:g} s the {s.energy} "
-            f"kinetic energy over the last settle.window = {s.window:g} s peaks at "
-            f"{max(judged[-win - 1:]):.4g} J, above settle.kinetic_energy_threshold = "
-            f"{s.kinetic_energy_threshold:g} J. Raise max_time or the threshold"
-            + (" (or judge the translational energy, settle.energy: a caged particle spinning "
-               "about its contact normals keeps its rotational energy)"
-               if s.energy == "total" else "") + ".",
-            eng.full_state())
+    if not s.settled(judged):
+        raise SettleError(not_settled(s, judged), eng.full_state())
     return SettleResult(eng.full_state(), np.array(times), np.array(kes), np.array(trans),
                         snaps, eng.dt)
 
@@ -142,20 +121,6 @@ def _translational(eng):
     """Translational kinetic energy (J) of the engine's particles."""
     p = eng.particles
     return 0.5 * float(np.dot(p.mass, np.einsum("ij,ij->i", p.vel, p.vel)))
-
-
-@dataclass
-class CompactResult:
-    state: dict               # final state (full_state)
-    time: np.ndarray          # sample times (s)
-    wall_force: np.ndarray    # (time, 6, 3) force of the particles on each wall (N)
-    wall_position: np.ndarray  # (time, 6) coordinate of each wall along its axis (m), NaN if absent
-    box_lower: np.ndarray     # (time, 3) box bounds (m), see analysis.stress.box_bounds
-    box_upper: np.ndarray
-    stress_eq1: np.ndarray    # (time, 3, 3) Eq. 1 over the current box (Pa)
-    kinetic_energy: np.ndarray
-    weight: float             # N: total mass times |g|
-    dt: float
 
 
 def compact(scene, state, progress_every=5.0, checkpoint=None):

@@ -51,3 +51,17 @@ class WallSet:
         """The walls saved with a state dict, at rest."""
         return cls(list(s["wall_labels"]), s["wall_position"],
                    np.zeros((len(s["wall_labels"]), 3)))
+
+
+def touching(label, position, radius):
+    """The coordinate (m) along its axis at which wall ``label`` touches the outermost of the
+    spheres at ``position`` (n, 3) with ``radius`` (n,), and no sphere overlaps it by even a
+    rounding error (at h > 0 the dashpot would already push with gamma m v_n)."""
+    ax = "xyz".index(label[0])
+    top = label.endswith("max")
+    x = position[:, ax]
+    touch = (x + radius).max() if top else (x - radius).min()
+    away = np.inf if top else -np.inf
+    while (radius - ((touch - x) if top else (x - touch))).max() > 0.0:
+        touch = np.nextafter(touch, away)
+    return touch

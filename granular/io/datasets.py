@@ -273,6 +273,15 @@ def open_state(path, stage):
     return state_from_dataset(ds), ds.attrs["dataset_id"]
 
 
+def restart_bytes(path):
+    """The LAMMPS restart file a lammps settle stored in state file ``path``
+    (``lammps_restart``), as bytes; None when another engine made it."""
+    with xr.open_dataset(path, engine="netcdf4") as ds:
+        if "lammps_restart" not in ds:
+            return None
+        return ds["lammps_restart"].values.astype(np.uint8).tobytes()
+
+
 def spheres_dataset(axes, index, centres, radius, measured, lower, upper):
     """``spheres.nc``: the representative spheres of :func:`granular.analysis.spheres.lattice`
     (``axes`` the lattice's x, y, z coordinates, ``index`` each sphere's lattice index,

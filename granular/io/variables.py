@@ -44,6 +44,10 @@ VARIABLES = {
     "contact_point": Entry(("contact", "i"), "m", "contact point"),
     "tangential_displacement": Entry(("contact", "i"), "m",
                                      "integrated tangential displacement xi of the contact"),
+    "lammps_deck": Entry((), "", "LAMMPS input deck of the run that made this dataset"),
+    "lammps_restart": Entry(("restart_byte",), "1",
+                            "LAMMPS restart file of this state (a lammps settle's end: the "
+                            "contacts' tangential histories for a lammps compaction)"),
     "wall_present": Entry(("wall",), "1", "1 where the run has this wall"),
     "wall_position": Entry(("wall",), "m", "wall plane coordinate along its axis"),
     "wall_velocity": Entry(("wall", "i"), "m s-1", "wall velocity"),

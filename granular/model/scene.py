@@ -225,6 +225,23 @@ class Settle:
     snapshot_times: tuple[float, ...]
     energy: str = "total"
 
+    @property
+    def window_samples(self) -> int:
+        """The samples of the trailing window (at least one)."""
+        return max(1, int(round(self.window / self.sample_interval)))
+
+    def settled(self, judged) -> bool:
+        """Whether the energies ``judged`` (J, one per sample, the first at t = 0) stay below
+        the threshold over the trailing window."""
+        w = self.window_samples
+        return len(judged) > w and max(judged[-w - 1:]) < self.kinetic_energy_threshold
+
+    def done(self, time, dt, judged) -> bool:
+        """Whether a run at ``time`` (s) with step ``dt`` (s) has settled: :meth:`settled`, and
+        not before the window or the last snapshot time."""
+        return (time >= max(self.window, *self.snapshot_times, 0.0) - 0.5 * dt
+                and self.settled(judged))
+
 
 @dataclass(frozen=True)
 class Compact:
@@ -256,6 +273,25 @@ class Checkpoint:
 
 
 @dataclass(frozen=True)
+class Engine:
+    """Which code runs the simulating stages: ``name`` "granular" (this project's engine) or
+    "lammps" (:mod:`granular.lammps`, velocity Verlet only) on ``ranks`` MPI ranks (None:
+    the job's threads), its Hooke stiffnesses binned into atom types within the relative
+    ``stiffness_tolerance`` between particles and ``wall_stiffness_tolerance`` against
+    walls."""
+
+    name: str = "granular"
+    ranks: int | None = None
+    stiffness_tolerance: float = 1.0e-3
+    wall_stiffness_tolerance: float = 1.0e-2
+
+
+DEFAULT_ENGINE = Engine()
+"""This project's engine: a scene that runs on it keeps the ids it had before the engine
+section existed (:func:`granular.pipeline.params.parameters` leaves the section out)."""
+
+
+@dataclass(frozen=True)
 class Scene:
     """A complete, validated scene. gravity is (gx, gy, gz) in m/s^2."""
 
@@ -271,6 +307,7 @@ class Scene:
     compact: Compact
     guard: Guard
     checkpoint: Checkpoint
+    engine: Engine = DEFAULT_ENGINE
 
     @property
     def wall_labels(self) -> tuple[str, ...]:
@@ -521,6 +558,9 @@ def _build(d: dict) -> Scene:
         guard=Guard(float(d["guard"]["max_overlap_fraction"]),
                     _opt(d["guard"]["max_energy_jump"])),
         checkpoint=Checkpoint(_opt(d["checkpoint"]["interval"])),
+        engine=Engine(d["engine"]["name"], d["engine"]["ranks"],
+                      float(d["engine"]["stiffness_tolerance"]),
+                      float(d["engine"]["wall_stiffness_tolerance"])),
     )
 
 
@@ -615,6 +655,10 @@ def _check(scene: Scene) -> None:
         raise _fail("compact.sample_interval", co.sample_interval,
                     f"it must be <= compact.duration = {co.duration}")
     _check_wall_material(scene)
+    if scene.engine.name == "lammps" and scene.integrator.scheme != "verlet":
+        raise _fail("integrator.scheme", scene.integrator.scheme,
+                    "engine.name = lammps integrates with velocity Verlet (LAMMPS has no "
+                    "Gear predictor-corrector): set integrator.scheme: verlet")
 
 
 def _check_wall_material(scene: Scene) -> None:

@@ -6,7 +6,7 @@
 # Defaults are the frictionless scene of Balevicius & Markauskas (2007).
 $schema: https://json-schema.org/draft/2020-12/schema
 title: granular DEM scene
-description: a scene must be a mapping with the sections name, particles, material, contact, box, wall_material, gravity, integrator, settle, compact, guard, checkpoint
+description: a scene must be a mapping with the sections name, particles, material, contact, box, wall_material, gravity, integrator, settle, compact, guard, checkpoint, engine
 type: object
 additionalProperties: false
 
@@ -384,3 +384,31 @@ properties:
         type: [number, "null"]
         exclusiveMinimum: 0
         default: 1.0
+
+  engine:
+    description: the engine section must be a mapping
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      name:
+        description: the engine must be granular (this project's) or lammps (LAMMPS through its Python module, under MPI; integrator.scheme verlet)
+        enum: [granular, lammps]
+        default: granular
+      ranks:
+        description: the MPI ranks of a lammps run must be an integer >= 1, or null to take the job's threads
+        type: [integer, "null"]
+        minimum: 1
+        default: null
+      stiffness_tolerance:
+        description: the largest relative error of a Hooke pair stiffness that LAMMPS' per-type coefficients may make (radii binned into atom types) must lie in (0, 0.1]
+        type: number
+        exclusiveMinimum: 0
+        maximum: 0.1
+        default: 1.0e-3
+      wall_stiffness_tolerance:
+        description: the largest relative error of a Hooke wall stiffness that LAMMPS' per-group wall fixes may make (radii binned into groups, which LAMMPS limits) must lie in (0, 0.1]
+        type: number
+        exclusiveMinimum: 0
+        maximum: 0.1
+        default: 1.0e-2

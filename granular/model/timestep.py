@@ -22,6 +22,7 @@ heavily damped contacts, whose rates add (for large ``zeta`` Gear-5 needs ``gamm
 on the packing's summed rate, not on one contact's).
 """
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 from math import comb, pi, sqrt
@@ -200,6 +201,12 @@ def auto_dt(scene, ts):
     """The ``auto`` time step (s): ``integrator.dt_fraction`` (or the scheme's default) of the
     contact period, at most the packing bound."""
     return min(scene.integrator.auto_fraction * ts.contact_period, ts.packing_bound)
+
+
+def align_dt(dt, interval):
+    """The largest step (s) not above ``dt`` that makes ``interval`` (s) a whole number of
+    steps, so that samples, snapshots and the end of a stage fall on their nominal times."""
+    return interval / math.ceil(interval / dt * (1.0 - 1e-12))
 
 
 def choose_dt(scene, position, velocity, radius, mass):

@@ -4,14 +4,21 @@
 stages that use it."""
 
 from ..io.provenance import code
-from ..model.scene import Scene
+from ..lammps import version as lammps_version
+from ..model.scene import DEFAULT_ENGINE, Scene
 from .registry import STAGE_CODE, STAGE_SECTIONS
 
 
 def parameters(scene, stage, **extra):
-    """The parameters of ``stage`` taken from ``scene`` (a JSON-able dict)."""
+    """The parameters of ``stage`` taken from ``scene`` (a JSON-able dict). The ``engine``
+    section counts only when it is not this project's engine
+    (:data:`granular.model.scene.DEFAULT_ENGINE`), so that ids made before it existed stay;
+    a lammps run's adds LAMMPS' version."""
     m = scene.to_mapping()
-    p = {k: m[k] for k in STAGE_SECTIONS[stage]}
+    p = {k: m[k] for k in STAGE_SECTIONS[stage]
+         if not (k == "engine" and scene.engine == DEFAULT_ENGINE)}
+    if "engine" in p and scene.engine.name == "lammps":
+        p["engine"] = {**p["engine"], "lammps_version": lammps_version()}
     p.update(extra)
     return p
 

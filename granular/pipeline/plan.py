@@ -321,8 +321,13 @@ def _check_names(key, names, defined):
                               f"defined: {', '.join(defined) or 'none'}")
 
 
+_COUNTS = {"seeds", "seed", "count", "repeat"}
+"""Config keys that count (an integer, or a list of them)."""
+
+
 def _check_finite(node, path=()):
-    """JSON schema lets NaN and inf through its range checks: refuse them anywhere."""
+    """JSON schema lets NaN and inf through its range checks, and 1.0 through "integer":
+    refuse them anywhere."""
     if isinstance(node, dict):
         for k, v in node.items():
             _check_finite(v, path + (str(k),))
@@ -332,6 +337,10 @@ def _check_finite(node, path=()):
     elif isinstance(node, float) and not math.isfinite(node):
         raise ConfigError(f"config key '{'.'.join(path)}' = {node} is not allowed: "
                           f"numbers must be finite")
+    elif isinstance(node, float) and _COUNTS & set(path[-2:]):
+        # JSON schema's "integer" takes 1.0; range() and the generator do not
+        raise ConfigError(f"config key '{'.'.join(path)}' = {node} is not allowed: it counts, "
+                          f"so it must be an integer (write {node:.0f}, not {node})")
 
 
 def plan(config, figures=None):

@@ -16,6 +16,8 @@ module: generating particles that touch nothing needs neither
 
 import os
 
+import numpy as np
+
 from ..engine.initial import contact_free_state
 from ..engine.status import SimulationError
 from ..io import datasets
@@ -27,9 +29,20 @@ from .params import parameters, stage_code
 __all__ = ["set_threads", "run_generate", "run_settle", "run_compact", "run_trajectory"]
 
 
+_JOB_THREADS = [1]
+
+
+def threads():
+    """The thread count the job was given (:func:`set_threads`; 1 by default): a lammps
+    run's MPI ranks when the scene names none."""
+    return _JOB_THREADS[0]
+
+
 def set_threads(n):
-    """The kernels' thread count (:func:`granular.engine.parallel.set_threads`)."""
+    """The kernels' thread count (:func:`granular.engine.parallel.set_threads`), kept as the
+    job's (:func:`threads`)."""
     from ..engine import parallel
+    _JOB_THREADS[0] = max(1, int(n or 1))
     return parallel.set_threads(n)
 
 
@@ -97,25 +110,58 @@ def _checkpointed(scene, stage, out, parents, fn, write):
 def run_generate(scene, out):
     """Write ``initial.nc``: the generated (or explicit) particles and their contacts (from
     the engine's first force evaluation, unless every gap is clearly open)."""
-    particles = generate.particles(scene)
-    state = contact_free_state(scene, particles)
-    if state is None:
-        from ..engine.engine import Engine
-        state = Engine(scene, particles).full_state()
+    state = _initial_state(scene, None)
     return datasets.write(datasets.state_dataset(state), out, "generate",
                           parameters(scene, "generate"), title=f"{scene.name}: initial state",
                           code=stage_code("generate"))
 
 
+def _initial_state(scene, particles):
+    """The full state of ``particles`` (generated when None), as ``initial.nc`` holds it."""
+    particles = generate.particles(scene) if particles is None else particles
+    state = contact_free_state(scene, particles)
+    if state is None:
+        from ..engine.engine import Engine
+        state = Engine(scene, particles).full_state()
+    return state
+
+
+def _lammps_written(ds, run):
+    """``ds`` with a LAMMPS run's attributes and deck (:mod:`granular.lammps.runs`) and, for a
+    settle, its restart file."""
+    from ..lammps.runs import attributes
+    ds = ds.assign_attrs(attributes(run))
+    ds["lammps_deck"] = datasets.variable("lammps_deck", run.deck)
+    if run.restart is not None:
+        ds["lammps_restart"] = datasets.variable("lammps_restart",
+                                                 np.frombuffer(run.restart, dtype=np.uint8))
+    return ds
+
+
+def _on_lammps(scene, stage, out, parents, fn, make):
+    """Run ``fn()`` (a :mod:`granular.lammps.runs` stage) and write ``make(result)``: a
+    failure keeps its last good state as the engine's does; LAMMPS runs do not checkpoint."""
+    result = guarded(scene, stage, out, parents, fn)
+    return datasets.write(make(result), out, stage, parameters(scene, stage), parents,
+                          title=f"{scene.name}: {stage} on LAMMPS", code=stage_code(stage))
+
+
 def run_settle(scene, out, initial=None, progress_every=5.0):
     """Write ``settled.nc`` from ``initial`` (a state file) or from freshly generated
     particles, resuming from ``<out>.checkpoint.npz`` when a killed run left one."""
-    from ..engine import runs
     check_memory(scene)                 # here, where the job runs (granular.pipeline.plan)
     parents, particles = (), None
     if initial is not None:
         particles, pid = datasets.open_state(initial, ("generate",))
         parents = (pid,)
+    if scene.engine.name == "lammps":
+        from ..lammps import runs as lammps_runs
+        return _on_lammps(
+            scene, "settle", out, parents,
+            lambda: lammps_runs.settle(scene, _initial_state(scene, particles), progress_every,
+                                       threads()),
+            lambda r: _lammps_written(datasets.settle_dataset(r[0]), r[1]))
+    from ..engine import runs
     return _checkpointed(
         scene, "settle", out, parents,
         lambda ck: runs.settle(scene, particles, progress_every, ck),
@@ -127,9 +173,16 @@ def run_settle(scene, out, initial=None, progress_every=5.0):
 
 def run_compact(scene, settled, out, progress_every=5.0):
     """Write ``compaction.nc`` from a settled state file."""
-    from ..engine import runs
     check_memory(scene)
     state, pid = datasets.open_state(settled, ("settle",))
+    if scene.engine.name == "lammps":
+        from ..lammps import runs as lammps_runs
+        restart = datasets.restart_bytes(settled)
+        return _on_lammps(
+            scene, "compact", out, (pid,),
+            lambda: lammps_runs.compact(scene, state, progress_every, threads(), restart),
+            lambda r: _lammps_written(datasets.compaction_dataset(r[0]), r[1]))
+    from ..engine import runs
     return _checkpointed(
         scene, "compact", out, (pid,),
         lambda ck: runs.compact(scene, state, progress_every, ck),

@@ -106,8 +106,8 @@ def test_an_edit_to_the_stage_registry_changes_no_fingerprint_but_the_marker_mat
     FINGERPRINTED = False every stage would follow the whole table."""
     before = fingerprints(package)
     registry = package / "pipeline" / "registry.py"
-    edit(registry, '("gravity", "integrator", "settle", "guard"), reads=("initial",)',
-         '("gravity", "integrator", "settle", "guard", "compact"), reads=("initial",)')
+    edit(registry, '("gravity", "integrator", "settle", "guard", "engine"),',
+         '("gravity", "integrator", "settle", "guard", "engine", "compact"),')
     assert fingerprints(package) == before
     edit(registry, "FINGERPRINTED = False", "FINGERPRINTED = True")
     assert changed(before, fingerprints(package)) >= {"settle", "compact", "spheres"}

@@ -36,6 +36,8 @@ PAPER = {
     "compact": {"wall": "z_max", "velocity": -0.01, "duration": 1.0, "sample_interval": 0.01},
     "guard": {"max_overlap_fraction": 1.5, "max_energy_jump": 0.1},
     "checkpoint": {"interval": 1.0},
+    "engine": {"name": "granular", "ranks": None, "stiffness_tolerance": 1.0e-3,
+               "wall_stiffness_tolerance": 1.0e-2},
 }
 
 R = 0.05
@@ -215,6 +217,10 @@ BAD = [  # (overrides, key named in the message, value as shown, fragment of the
     ({"guard": {"max_overlap_fraction": 0}}, "guard.max_overlap_fraction", "0", "(0, 2)"),
     ({"guard": {"max_energy_jump": -1}}, "guard.max_energy_jump", "-1", "> 0"),
     ({"name": "a/b"}, "name", "'a/b'", "file names"),
+    ({"engine": {"name": "yade"}}, "engine.name", "'yade'", "granular (this project's) or lammps"),
+    ({"engine": {"name": "lammps"}}, "integrator.scheme", "'gear5'", "velocity Verlet"),
+    ({"engine": {"ranks": 0}}, "engine.ranks", "0", "integer >= 1"),
+    ({"engine": {"stiffness_tolerance": 0.5}}, "engine.stiffness_tolerance", "0.5", "(0, 0.1]"),
     (explicit([[0.1, 0.1, 0.1], [0.19, 0.1, 0.1]], walls=[]), "particles.explicit.position[0]",
      "[0.1, 0.1, 0.1]",
      "particles 0 and 1 overlap by 0.01 m, more than overlap_tolerance * smaller radius = "
@@ -315,7 +321,7 @@ def test_schema_is_strict_and_works_with_a_plain_validator():
 
     walk(schema)
     # (the six walls of wall_material.per_wall share one mapping, a YAML alias)
-    assert len({id(o) for o in objects}) == 14
+    assert len({id(o) for o in objects}) == 15
     assert all(o.get("additionalProperties") is False for o in objects)
     assert all("description" in sub for o in objects for sub in o["properties"].values())
     plain = jsonschema.Draft202012Validator(schema)  # what the Snakemake workflow uses
@@ -344,6 +350,7 @@ LEAVES = list(_leaves(DEFAULT))
 NULLABLE = {("particles", "total_mass"), ("particles", "explicit"), ("box", "upper", 2),
             ("integrator", "max_impact_velocity"), ("integrator", "skin"),
             ("checkpoint", "interval"), ("integrator", "dt_fraction"), ("guard", "max_energy_jump"),
+            ("engine", "ranks"),
             *(("wall_material", k) for k in ("youngs_modulus", "poisson_ratio", "shear_modulus",
                                              "friction", "damping_normal", "damping_tangential")),
             *(("wall_material", "per_wall", lb) for lb in WALL_LABELS)}
@@ -352,7 +359,8 @@ VALID_TEXT = {("name",): lambda t: re.fullmatch(r"[A-Za-z0-9_.-]+", t) is not No
               ("integrator", "scheme"): lambda t: t in ("gear5", "verlet"),
               ("integrator", "dt"): lambda t: t == "auto",
               ("compact", "wall"): lambda t: t in WALL_LABELS,
-              ("settle", "energy"): lambda t: t in ("total", "translational")}
+              ("settle", "energy"): lambda t: t in ("total", "translational"),
+              ("engine", "name"): lambda t: t in ("granular", "lammps")}
 
 
 def _lt(x):  # any finite float < x, often just below x
@@ -442,7 +450,7 @@ def _bad_value(path):
 
 
 def test_leaf_list_covers_every_section():
-    assert len(LEAVES) == 62 and {p[0] for p in LEAVES} == set(PAPER)
+    assert len(LEAVES) == 66 and {p[0] for p in LEAVES} == set(PAPER)
 
 
 @settings(max_examples=200, deadline=None)

@@ -13,8 +13,10 @@ import yaml
 from snakemake.utils import validate
 
 from granular.io import provenance
+from granular.io.provenance import PACKAGE
 from granular.pipeline.plan import plan
 from granular.pipeline.registry import SIMULATED_STAGES, STAGES, rule_stage
+from granular.sources import imports_top, module_paths
 
 ROOT = Path(__file__).resolve().parents[2]
 RULES = sorted((ROOT / "workflow" / "rules").glob("*.smk"))
@@ -88,12 +90,13 @@ def test_local_rules_are_the_stages_marked_local():
 
 
 @pytest.mark.parametrize("key", sorted(STAGES))
-def test_a_stage_simulates_exactly_when_its_code_reaches_the_engine(key):
-    """``simulates`` decides which jobs import numba: it must be what the code does."""
+def test_a_stage_simulates_exactly_when_its_code_reaches_the_kernels(key):
+    """``simulates`` decides which jobs import numba: it must be what the code does (the
+    engine's numba-free parts, its result types and walls, do not count)."""
     reached = {module for module, _ in provenance.units(*STAGES[key].entry)}
-    uses_engine = any(m.startswith("granular.engine") for m in reached)
-    assert uses_engine == (key in SIMULATED_STAGES), sorted(m for m in reached
-                                                           if "engine" in m)
+    paths = module_paths(PACKAGE)
+    kernels = sorted(m for m in reached if imports_top(paths[m], "numba"))
+    assert bool(kernels) == (key in SIMULATED_STAGES), kernels
 
 
 def test_a_script_starts_without_numba_and_without_matplotlib_unless_it_draws():
