@@ -103,6 +103,19 @@ def stiffnesses(scene, state):
     return kn, kn_w, kt, kt_w
 
 
+def loop_time(res, code):
+    """``(seconds, procs, steps, atoms)`` of the last "Loop time" line of a finished LAMMPS or
+    LIGGGHTS process ``res`` (``subprocess.run``'s result); a failed run raises, showing
+    ``code``'s output."""
+    if res.returncode != 0:
+        raise RuntimeError(f"{code} failed ({res.returncode}):\n{res.stdout[-3000:]}\n"
+                           f"{res.stderr[-2000:]}")
+    loops = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with "
+                       r"(\d+) atoms", res.stdout)
+    seconds, procs, nsteps, atoms = loops[-1]
+    return float(seconds), int(procs), int(nsteps), int(atoms)
+
+
 def run_case(mu, steps, folder, exe):
     from granular.model.scene import Scene
     scene = Scene.from_mapping({"contact": {"friction": mu}})
@@ -124,13 +137,7 @@ def run_case(mu, steps, folder, exe):
         for k, v in variables.items():
             cmd += ["-var", k, str(v)]
         res = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp)
-    if res.returncode != 0:
-        raise RuntimeError(f"LIGGGHTS failed ({res.returncode}):\n{res.stdout[-3000:]}\n"
-                           f"{res.stderr[-2000:]}")
-    loops = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with "
-                       r"(\d+) atoms", res.stdout)
-    seconds, procs, nsteps, atoms = loops[-1]
-    seconds, nsteps, atoms = float(seconds), int(nsteps), int(atoms)
+    seconds, procs, nsteps, atoms = loop_time(res, "LIGGGHTS")
     return {"case": f"liggghts-verlet-mu{mu:g}", "N": atoms, "steps": nsteps, "dt": DT,
             "seconds": round(seconds, 4),
             "particle_steps_per_s": round(atoms * nsteps / seconds),

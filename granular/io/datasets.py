@@ -197,6 +197,12 @@ def atomic_path(path):
             os.remove(tmp)
 
 
+def write_text(path, text):
+    """Write the text file ``path`` (UTF-8) atomically (:func:`atomic_path`)."""
+    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        fh.write(text)
+
+
 def write(ds, path, stage, parameters, parents=(), title=None, code=None):
     """Write ``ds`` to ``path`` atomically with the contract's global attributes.
 

@@ -11,7 +11,7 @@ datasets has no bare key, only one ``section:name`` key per meaning; a writer na
 section (``dataset="field"``) and :func:`entry` looks up ``section:name`` first, then
 ``name``. The sections are ``state``, ``settle``, ``compaction``, ``trajectory``,
 ``spheres``, ``field``, ``sweep``, ``paper``, ``ensemble``, ``sensitivity``, ``analytic``,
-``stability`` and ``janssen``. The dims are
+``stability``, ``janssen`` and ``engines``. The dims are
 those of the first dataset that has the variable; a dataset that stacks it along another
 dimension (trajectory frames over ``time``, study rows over ``run``) passes its own dims.
 """
@@ -264,6 +264,20 @@ VARIABLES = {
     "shift_se": Entry(("variant", "scene", "quantity"), "1", "standard error of the shift"),
     "settle_threshold": Entry(("variant", "scene"), "J", "settling kinetic-energy threshold"),
     "settle_energy": Entry(("variant", "scene"), "", "energy the settling judged"),
+
+    # -- engines: studies/engines.nc, the runs' quantities per engine and their differences
+    "engine": Entry(("engine",), "", "engine that ran the member (granular: this project's)"),
+    "engine_run": Entry(("engine",), "", "how the engine ran: scheme, dt, MPI ranks, version"),
+    "engines:scene": Entry(("scene",), "", "scene both engines ran"),
+    "engines:seed": Entry(("seed",), "1", "generator seed of the run"),
+    "engines:quantity": Entry(("quantity",), "", "quantity compared"),
+    **{f"engines:{q.name}": Entry(("engine", "scene", "seed"), q.units, q.long_name)
+       for q in QUANTITIES},
+    "difference": Entry(("engine", "scene", "quantity"), "1",
+                        "mean paired difference from this project's engine over the same "
+                        "seeds, in standard deviations of its ensemble"),
+    "difference_se": Entry(("engine", "scene", "quantity"), "1",
+                           "standard error of the difference"),
 
     # -- janssen: studies/janssen/mu*.nc (the columns) and studies/janssen.nc (with the fits)
     "janssen:wall_friction": Entry(("column",), "1", "friction coefficient of the lateral walls"),

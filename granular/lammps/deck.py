@@ -232,9 +232,9 @@ def data_file(state, binning, lower, upper):
     return "\n".join(out) + "\n"
 
 
-def box(scene, state, walls, moving=None):
-    """LAMMPS box bounds: the scene's walls, or the particles' extent where a side is open,
-    with room for the compacting wall."""
+def box(state):
+    """LAMMPS box bounds (m) of a state: its walls, or the particles' extent where a side is
+    open, padded by a diameter (the box shrink-wraps as the particles move)."""
     pos, r = state["position"], state["radius"]
     wpos = dict(zip(state["wall_labels"], state["wall_position"]))
     pad = 2.0 * float(r.max())
@@ -259,7 +259,6 @@ def build(scene, state, dt, moving=None, datafile="state.data", restart=None):
     b = binning(scene, state["radius"])
     walls = tuple(lb for lb in WALL_LABELS if lb in state["wall_labels"] or
                   (moving is not None and lb == moving[0]))
-    lower, upper = box(scene, state, walls, moving)
     skin = scene.integrator.skin if scene.integrator.skin is not None else \
         0.3 * float(state["radius"].max())
     pc = pair_coefficients(scene)
@@ -268,13 +267,14 @@ def build(scene, state, dt, moving=None, datafile="state.data", restart=None):
                "newton off", "comm_modify vel yes", f"read_data {datafile}"]
     else:
         cmd = [f"read_restart {restart}", "reset_timestep 0 time 0.0", "comm_modify vel yes"]
-    cmd += [f"neighbor {skin:.17g} bin", "neigh_modify delay 0 every 1 check yes"]
-    if restart is None:                       # (a restart file has the pair style and its
-        cmd.append("pair_style granular")     # coefficients, the histories tied to them)
-        for i in range(b.n):
-            for j in range(i, b.n):
-                cmd.append(f"pair_coeff {i + 1} {j + 1} "
-                           + _law(hertz, pc.kn * b.r_pair[i, j], pc, pc.mu))
+    # the pair style again after a restart too: LAMMPS 2025 restores its coefficients but not
+    # its cutoffs (no ghost atoms, pairs missed); the histories stay with the atoms
+    cmd += [f"neighbor {skin:.17g} bin", "neigh_modify delay 0 every 1 check yes",
+            "pair_style granular"]
+    for i in range(b.n):
+        for j in range(i, b.n):
+            cmd.append(f"pair_coeff {i + 1} {j + 1} "
+                       + _law(hertz, pc.kn * b.r_pair[i, j], pc, pc.mu))
     g = np.array(scene.gravity, dtype=float)
     gmag = float(np.linalg.norm(g))
     if gmag > 0:
@@ -301,7 +301,7 @@ def build(scene, state, dt, moving=None, datafile="state.data", restart=None):
                     nvec = " ".join(str(normal if a == axis else 0) for a in "xyz")
                     point = " ".join(f"{start:.17g}" if a == axis else "0" for a in "xyz")
                     disp = " ".join(f"v_{lb}_move" if a == axis else "NULL" for a in "xyz")
-                    cmd += [f"variable {lb}_move equal {vel:.17g}*(time-{0.0:.17g})",
+                    cmd += [f"variable {lb}_move equal {vel:.17g}*time",
                             f"region {lb}_plane plane {point} {nvec} side in units box "
                             f"move {disp}"]
                 cmd.append(f"fix {fid} {grp} wall/gran/region granular {law} region "

@@ -130,10 +130,18 @@ def frames(path):
     return out
 
 
+def paths_of(pattern):
+    """The files of ``pattern``: one file, a glob of a series such as ``atoms.*.dump``, or a
+    list of files."""
+    if not isinstance(pattern, str):
+        return list(pattern)
+    return sorted(glob.glob(pattern)) if any(c in pattern for c in "*?[") else [pattern]
+
+
 def series(pattern):
-    """The frames of ``pattern`` (one file, or a glob of a series such as
-    ``atoms.*.dump``), sorted by step; a step given twice is refused."""
-    paths = sorted(glob.glob(pattern)) if any(c in pattern for c in "*?[") else [pattern]
+    """The frames of ``pattern`` (:func:`paths_of`), sorted by step; a step given twice is
+    refused."""
+    paths = paths_of(pattern)
     if not paths:
         raise DumpError(f"{pattern}: no file matches")
     out = [f for p in paths for f in frames(p)]

@@ -3,9 +3,10 @@ the results :mod:`granular.engine.runs` gives (so that ``settled.nc`` and ``comp
 have the same variables, units and meaning, whichever engine made them).
 
 Each run writes the scene as a deck (:mod:`granular.lammps.deck`) and a data file into a
-temporary folder, starts ``mpiexec -n K python -m granular.lammps.worker`` there
-(:func:`launch`), and reads the dumps back with the one reader (:mod:`granular.lammps.dumps`).
-Units: SI; stage time starts at 0 in each stage, as the engine's.
+temporary folder, starts ``python -m granular.lammps.worker`` there on K ranks (by the wheel's
+``mpiexec``, or inside a SLURM allocation ``srun --mpi=pmi2``: :func:`launch`), and reads the
+dumps back with the one reader (:mod:`granular.lammps.dumps`). Units: SI; stage time starts
+at 0 in each stage, as the engine's.
 
 A LAMMPS error, a rank that dies, an unstable run or one that does not settle raises the
 engine's own :class:`~granular.engine.status.SimulationError` types, with the last good state
@@ -17,6 +18,7 @@ attributes (:func:`attributes`).
 import json
 import logging
 import os
+import shlex
 import shutil
 import subprocess
 import sys
@@ -44,6 +46,32 @@ def mpiexec():
     return here if os.path.exists(here) else shutil.which("mpiexec")
 
 
+SLURM_LAUNCHER = "srun --mpi=pmi2"
+"""How a job inside a SLURM allocation starts its ranks: the cluster's own launcher, with the
+PMI-2 interface that the wheel's MPICH speaks (plain ``srun`` starts K single-rank copies).
+The wheel's ``mpiexec`` works inside an allocation too (docs/lammps.md, "Under SLURM")."""
+
+
+def launcher_command(launcher, ranks):
+    """The command that starts ``ranks`` MPI ranks: ``launcher`` (a command line such as
+    ``srun --mpi=pmi2`` or ``mpiexec``) with ``-n ranks``; None or ``auto`` chooses
+    :data:`SLURM_LAUNCHER` inside a SLURM allocation, else the wheel's ``mpiexec``. One rank
+    needs no launcher (MPI starts a singleton)."""
+    if ranks == 1:
+        return []
+    if launcher in (None, "auto"):
+        inside = "SLURM_JOB_ID" in os.environ and shutil.which("srun")
+        launcher = SLURM_LAUNCHER if inside else "mpiexec"
+    words = shlex.split(launcher)
+    if words[0] == "mpiexec":
+        exe = mpiexec()
+        if exe is None:
+            raise SimulationError("engine.name = lammps on several ranks needs mpiexec: pip "
+                                  "install lammps mpich mpi4py")
+        words[0] = exe
+    return words + ["-n", str(ranks)]
+
+
 def ranks_of(scene, threads=1):
     """The MPI ranks of a run: ``engine.ranks``, else the job's ``threads``."""
     return scene.engine.ranks or max(1, int(threads))
@@ -63,17 +91,15 @@ class Run:
                 dumps.frames(os.path.join(self.folder, name.replace("*", "pairs")))[0])
 
 
-def launch(job, ranks, folder, what):
-    """Run ``job`` (a worker job) on ``ranks`` MPI ranks in ``folder``; returns the worker's
-    series. Raises :class:`SimulationError` when LAMMPS or a rank fails."""
-    exe = mpiexec()
-    if exe is None:
-        raise SimulationError("engine.name = lammps needs mpiexec: pip install lammps mpich "
-                              "mpi4py")
+def launch(job, ranks, folder, what, launcher=None):
+    """Run ``job`` (a worker job) on ``ranks`` MPI ranks in ``folder``, started by
+    ``launcher`` (:func:`launcher_command`); returns the worker's series. Raises
+    :class:`SimulationError` when LAMMPS or a rank fails."""
     path = os.path.join(folder, "job.json")
     with open(path, "w") as fh:
         json.dump({**job, "folder": folder}, fh)
-    cmd = [exe, "-n", str(ranks), sys.executable, "-m", "granular.lammps.worker", path]
+    cmd = launcher_command(launcher, ranks) + [sys.executable, "-m", "granular.lammps.worker",
+                                               path]
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     env = {**os.environ, "OMP_NUM_THREADS": "1",      # the worker imports this very package
            "PYTHONPATH": os.pathsep.join([root] + [p for p in [os.environ.get("PYTHONPATH")]
@@ -120,14 +146,14 @@ def law(scene):
 
 
 def _run(scene, state, dt, mode, max_steps, interval, ranks, progress_every, moving=None,
-         every_sample=False, restart=None):
+         every_sample=False, restart=None, launcher=None):
     d = decks.build(scene, state, dt, moving, restart=None if restart is None else "in.restart")
     good = scene.checkpoint.interval or 1.0
     with tempfile.TemporaryDirectory(prefix=f"granular-lammps-{mode}-") as folder:
         if restart is not None:
             with open(os.path.join(folder, "in.restart"), "wb") as fh:
                 fh.write(restart)
-        lower, upper = decks.box(scene, state, d.walls, moving)
+        lower, upper = decks.box(state)
         with open(os.path.join(folder, "state.data"), "w") as fh:
             fh.write(decks.data_file(state, d.binning, lower, upper))
         s = scene.settle
@@ -144,7 +170,7 @@ def _run(scene, state, dt, mode, max_steps, interval, ranks, progress_every, mov
         log.info("%s on LAMMPS %s, %d ranks: %d atom types, %d wall groups (largest stiffness "
                  "error %.2g between particles, %.2g against walls), dt = %.4g s", mode,
                  version(), ranks, b.n, b.groups, b.pair_error, b.wall_error, dt)
-        series = launch(job, ranks, folder, mode)
+        series = launch(job, ranks, folder, mode, launcher)
         run = Run(folder, series, d.text, ranks)
         walls = _walls(state, moving)
         kt_law = law(scene)
@@ -175,10 +201,10 @@ def _run(scene, state, dt, mode, max_steps, interval, ranks, progress_every, mov
 
 
 def attributes(run):
-    """The dataset attributes of a LAMMPS run: the engine, LAMMPS' version and the ranks (the
-    deck as run goes into the variable ``lammps_deck``: :attr:`Run.deck`)."""
+    """The dataset attributes of a LAMMPS run: the engine, LAMMPS' version and the ranks MPI
+    ran (the deck as run goes into the variable ``lammps_deck``: :attr:`Run.deck`)."""
     return {"engine": "lammps", "lammps_version": f"{version()} ({run.series['version']})",
-            "lammps_ranks": run.ranks}
+            "lammps_ranks": int(run.series["ranks"])}
 
 
 def _dt(scene, state, interval):
@@ -187,20 +213,21 @@ def _dt(scene, state, interval):
     return align_dt(dt, interval) if scene.integrator.dt == "auto" else dt
 
 
-def settle(scene, particles, progress_every=5.0, threads=1):
+def settle(scene, particles, progress_every=5.0, threads=1, launcher=None):
     """Stage 1 in LAMMPS (:func:`granular.engine.runs.settle`'s rule and result): returns
     ``(SettleResult, Run)``; the :class:`Run` holds LAMMPS' restart file of the settled state
     (what a lammps compaction continues from). ``particles``: a state dict (``initial.nc``'s)."""
     s = scene.settle
     dt = _dt(scene, particles, s.sample_interval)
     run, final, _, snaps = _run(scene, particles, dt, "settle", int(round(s.max_time / dt)),
-                                s.sample_interval, ranks_of(scene, threads), progress_every)
+                                s.sample_interval, ranks_of(scene, threads), progress_every,
+                                launcher=launcher)
     ser = run.series
     return SettleResult(final, np.array(ser["time"]), np.array(ser["ke"]),
                         np.array(ser["ke_trans"]), snaps, dt), run
 
 
-def compact(scene, state, progress_every=5.0, threads=1, restart=None):
+def compact(scene, state, progress_every=5.0, threads=1, restart=None, launcher=None):
     """Stage 2 in LAMMPS (:func:`granular.engine.runs.compact`'s result): the wall
     ``compact.wall``, placed touching the outermost particle, moves at ``compact.velocity``;
     every sample's state is dumped and read. ``restart``: the settle's restart file (bytes),
@@ -216,7 +243,8 @@ def compact(scene, state, progress_every=5.0, threads=1, restart=None):
                                         if lb != c.wall])}
     run, final, frames, _ = _run(scene, state, dt, "compact", int(round(c.duration / dt)),
                                  c.sample_interval, ranks_of(scene, threads), progress_every,
-                                 moving, every_sample=True, restart=restart)
+                                 moving, every_sample=True, restart=restart,
+                                 launcher=launcher)
     a = imports.compaction_rows(frames)
     ser = run.series
     weight = float(state["mass"].sum() * np.linalg.norm(scene.gravity))

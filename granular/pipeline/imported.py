@@ -2,7 +2,8 @@
 (:mod:`granular.lammps.imports` reads the dumps).
 
 One atom dump and one pair dump give a state file with the variables of ``settled.nc``
-(``granular_stage`` "settle", so that spheres, field and the state figures take it); a
+(``granular_stage`` "settle", so that spheres, field and the state figures take it; its one
+sample and snapshot are the state itself, at its time); a
 series gives a compaction file (``granular_stage`` "compact": Eq. 1 and Eq. 2 over time, the
 wall reactions and the final state), which the table and the compaction figures take. The box
 and its walls come from the scene; the dumps' own bytes (their SHA-256) go into the dataset's
@@ -12,20 +13,15 @@ parameters, so that its id changes with them. The dataset records where it came 
 Units: SI.
 """
 
-import glob
 import hashlib
 
 import numpy as np
 
-from ..engine.results import CompactResult
+from ..engine.results import CompactResult, SettleResult
 from ..io import datasets
-from ..lammps import imports
+from ..lammps import dumps, imports
 from ..lammps.runs import law
 from .params import parameters, stage_code
-
-
-def _files(pattern):
-    return sorted(glob.glob(pattern)) if any(c in pattern for c in "*?[") else [pattern]
 
 
 def _digest(paths):
@@ -38,23 +34,29 @@ def _digest(paths):
 
 
 def run_import(kind, scene, atoms, pairs, out, dt=None):
-    """Write ``out`` from the dumps ``atoms`` and ``pairs`` (a file each, or globs of a
-    series) of a ``kind`` run ("lammps" or "liggghts") of the box of ``scene``: a state file
-    for one step, a compaction file for several. ``dt`` (s) times dumps without
+    """Write ``out`` from the dumps ``atoms`` and ``pairs`` (a file each, globs of a series,
+    or lists of files) of a ``kind`` run ("lammps" or "liggghts") of the box of ``scene``: a
+    state file for one step, a compaction file for several. ``dt`` (s) times dumps without
     ``ITEM: TIME``. Returns the dataset id."""
-    files = _files(atoms) + _files(pairs)
+    files = dumps.paths_of(atoms) + dumps.paths_of(pairs)
     walls = {lb: scene.box.bound(lb) for lb in scene.box.walls}
     if scene.compact.wall not in walls:       # (placed by its contacts, where it has any)
         bound = scene.box.bound(scene.compact.wall)
         walls[scene.compact.wall] = np.nan if bound is None else bound
     states = imports.series(kind, atoms, pairs, walls, law(scene), dt)
-    params = parameters(scene, "import", kind=kind, dt=dt, files=_digest(files))
+    stage = "import-state" if len(states) == 1 else "import-series"
+    params = parameters(scene, stage, kind=kind, dt=dt, files=_digest(files))
     attrs = {"imported_from": kind, "imported_files": " ".join(files)}
     if len(states) == 1:
-        ds = datasets.state_dataset(states[0]).assign_attrs(attrs)
+        s = states[0]
+        ke = np.array([imports.kinetic_energy(s)])
+        trans = np.array([0.5 * float(np.dot(s["mass"], (s["velocity"] ** 2).sum(axis=1)))])
+        result = SettleResult(s, np.array([s["time"]]), ke, trans,
+                              {s["time"]: (s["time"], s["position"])}, dt or 0.0)
+        ds = datasets.settle_dataset(result).assign_attrs(attrs)
         return datasets.write(ds, out, "settle", params,
                               title=f"{scene.name}: a {kind} state, imported",
-                              code=stage_code("import"))
+                              code=stage_code(stage))
     rows = imports.compaction_rows(states)
     t = np.array([s["time"] for s in states])
     weight = float(states[0]["mass"].sum() * np.linalg.norm(scene.gravity))
@@ -64,4 +66,4 @@ def run_import(kind, scene, atoms, pairs, out, dt=None):
     ds = datasets.compaction_dataset(result).assign_attrs(attrs)
     return datasets.write(ds, out, "compact", params,
                           title=f"{scene.name}: a {kind} series, imported",
-                          code=stage_code("import"))
+                          code=stage_code(stage))

@@ -25,7 +25,11 @@ def parameters(scene, stage, **extra):
 
 def scene_from_params(params, name):
     """The scene of a workflow rule from its ``params`` (the stage's sections, as given by
-    :func:`parameters`); sections a stage does not use keep their defaults."""
+    :func:`parameters`, LAMMPS' version left out); sections a stage does not use keep their
+    defaults."""
+    params = dict(params)
+    if "engine" in params:
+        params["engine"] = {k: v for k, v in params["engine"].items() if k != "lammps_version"}
     return Scene.from_mapping({**params, "name": name})
 
 

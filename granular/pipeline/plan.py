@@ -16,7 +16,9 @@ reads and every target asks for the file there, so only that folder's jobs are i
 A named scene with ``seeds: n`` is an ensemble of n realisations: its own seed (its folder)
 and the next n - 1 seeds (:func:`member_key`), which differ in nothing else. The
 sensitivity study (``studies.sensitivity``) adds, per variant, scene and seed, a scene with
-the variant's overrides (``studies/sensitivity/{variant}/{scene}/s{seed}``).
+the variant's overrides (``studies/sensitivity/{variant}/{scene}/s{seed}``); the engines
+study (``studies.engines``), per engine, scene and seed, a velocity-Verlet member
+(``studies/engines/{engine}/{scene}/s{seed}``).
 
 Memory is not checked here: the machine that plans (a cluster's login node) need not be the
 one that runs. A job checks its own scene against its own memory when it starts
@@ -24,6 +26,7 @@ one that runs. A job checks its own scene against its own memory when it starts
 (:mod:`granular.pipeline.resources`).
 """
 
+import glob
 import json
 import math
 import re
@@ -32,7 +35,7 @@ from dataclasses import dataclass, field, replace
 from ..model.scene import Scene, SceneError
 from ..model.sweep import case_scene, cases
 from .params import parameters, stage_code
-from .registry import SCENE_FILES, SIMULATION_CHAIN, STAGES
+from .registry import IMPORTED_FILES, SCENE_FILES, SIMULATION_CHAIN, STAGES
 
 CHAIN = tuple(STAGES[k].makes for k in SIMULATION_CHAIN)
 """The files of the simulation stages, each from the one before: initial, settled,
@@ -66,6 +69,8 @@ class Plan:
     table: list = field(default_factory=list)
     study_scenes: list = field(default_factory=list)
     sensitivity: object = None
+    engines: object = None
+    imports: dict = field(default_factory=dict)
     owners: dict = field(default_factory=dict)
     _memo: dict = field(default_factory=dict, repr=False)
 
@@ -96,9 +101,20 @@ class Plan:
         template = outputs[output] if output is not None else next(iter(outputs.values()))
         return f"{self.results}/{template.format(**wildcards)}"
 
+    def maker(self, key, file):
+        """The stage that makes scene file ``file`` of scene ``key``: the import's for a
+        scene that imports its dumps (:data:`~granular.pipeline.registry.IMPORTED_FILES`)."""
+        if key in self.imports and file in IMPORTED_FILES:
+            return IMPORTED_FILES[file]
+        return SCENE_FILES[file]
+
     def scene_file(self, key, file):
         """The path of scene file ``file`` of scene ``key``, in the folder that makes it."""
-        return self.path(SCENE_FILES[file], scene=self.owner(key, file))
+        return self.path(self.maker(key, file), scene=self.owner(key, file))
+
+    def import_pattern(self):
+        """The ``{scene}`` constraint of the import rules: the scenes that import."""
+        return "|".join(re.escape(k) for k in sorted(self.imports)) or "NONE"
 
     def setting(self, dotted):
         """The config value at the dotted key ``dotted`` (``studies.analytic.repeat``)."""
@@ -113,6 +129,7 @@ class Plan:
         on = {"study-compaction": bool(self.study_scenes),
               "study-deep-column": studies["deep_column"]["enabled"],
               "study-sensitivity": self.sensitivity is not None,
+              "study-engines": self.engines is not None,
               "study-janssen-columns": studies["janssen"]["enabled"],
               "study-janssen": studies["janssen"]["enabled"],
               "paper-reference": bool(self.table), "stress-table": bool(self.table)}
@@ -126,8 +143,8 @@ class Plan:
         table, the studies and the catalog."""
         if "jobs" in self._memo:
             return self._memo["jobs"]
-        makers = {self.scene_file(key, file): (stage, self.owner(key, file))
-                  for key in self.scenes for file, stage in SCENE_FILES.items()}
+        makers = {self.scene_file(key, file): (self.maker(key, file), self.owner(key, file))
+                  for key in self.scenes for file in SCENE_FILES}
         found = {}
 
         def add(stage, **wildcards):
@@ -146,7 +163,7 @@ class Plan:
                 elif what == "vtp":
                     add("vtp", scene=self.owner(name, "compaction"))
                 else:
-                    add(SCENE_FILES[what], scene=self.owner(name, what))
+                    add(self.maker(name, what), scene=self.owner(name, what))
         for stage in STAGES.values():
             if stage.scope in ("scene", "figure", "cli") or not self.enabled(stage.key):
                 continue
@@ -179,6 +196,10 @@ class Plan:
         """The named inputs of a job of ``stage`` (``input: unpack(...)``): a path or a list
         of paths each."""
         s = STAGES[stage]
+        if s.imports:
+            spec = self.imports[wc["scene"]]
+            spec = spec if stage == "import-state" else spec["series"]
+            return {k: sorted(glob.glob(spec[k])) or [spec[k]] for k in ("atoms", "pairs")}
         if s.scope == "scene":
             key = wc["scene"]
             names = {"state": self.config["analysis"]["spheres"]["state"]}
@@ -244,9 +265,58 @@ class Sensitivity:
     members: dict = field(default_factory=dict)
 
 
+@dataclass
+class Engines:
+    """The engines study's runs: ``members`` (engine label -> scene -> ``{seed: key}``) of
+    each table scene's first ``seeds`` seeds, on this project's engine (``granular``) and on
+    LAMMPS with each rank count (``lammps``: one rank; ``lammps-<K>ranks``), all velocity
+    Verlet at ``dt`` (s)."""
+    scenes: list
+    seeds: int
+    dt: float
+    members: dict = field(default_factory=dict)
+
+
+def engine_label(ranks):
+    """The engines study's name of LAMMPS on ``ranks`` MPI ranks."""
+    return "lammps" if ranks == 1 else f"lammps-{ranks}ranks"
+
+
 def member_key(name, seed):
     """The folder of the member ``seed`` of scene ``name``'s ensemble (not its own seed's)."""
     return f"ensembles/{name}/s{seed}"
+
+
+_IMPORT_NEEDS = {"initial": None, "settled": "import-state", "spheres": "import-state",
+                 "field": "import-state", "compaction": "import-series", "vtp": "import-series"}
+"""A scene output -> the import it needs (None: no import makes it)."""
+
+
+def _imported(p, name, entry):
+    """Record scene ``name``'s import (``scenes.<name>.import``), refusing what it cannot
+    make: an ensemble, an initial state, and the compaction's outputs without a series."""
+    spec = entry["import"]
+    where = f"scenes.{name}.import"
+    if entry["seeds"] != 1:
+        raise ConfigError(f"config key 'scenes.{name}.seeds' = {entry['seeds']} is not allowed "
+                          "for a scene that imports its dumps: it is one run, seeds: 1")
+    made = {"import-state"} | ({"import-series"} if spec.get("series") else set())
+    wanted = {w: _IMPORT_NEEDS.get(w) for w in entry["outputs"] if w != "figures"}
+    if "figures" in entry["outputs"]:
+        wanted.update({f"figures ({f})": IMPORTED_FILES.get(row["input"], "import-state")
+                       for f, row in p.figures.items()})
+    for what, need in wanted.items():
+        if need not in made:
+            raise ConfigError(
+                f"config key 'scenes.{name}.outputs': {what} is not allowed: " +
+                ("an imported scene has no initial state" if need is None else
+                 f"it needs the compaction, which '{where}.series' (a series of dumps) "
+                 "gives"))
+    for spec_ in [spec] + ([spec["series"]] if spec.get("series") else []):
+        for k in ("atoms", "pairs"):
+            if not glob.glob(spec_[k]):
+                raise ConfigError(f"config key '{where}': {k} = {spec_[k]!r} matches no file")
+    p.imports[name] = spec
 
 
 def _reseeded(scene, seed, name):
@@ -266,15 +336,24 @@ def _members(p, name, scene, count):
         p.members[name][seed] = key
 
 
+def _study_spec(p, config, study):
+    """``(spec, scene names)`` of ``studies.<study>``, its ``scenes`` (null: the table's)
+    checked; ``(None, None)`` when the studies or the study are off."""
+    spec = config["studies"]
+    if not spec["enabled"] or not spec[study]["enabled"]:
+        return None, None
+    spec = spec[study]
+    names = spec["scenes"] if spec["scenes"] is not None else p.table
+    _check_names(f"studies.{study}.scenes", names, config["scenes"])
+    return spec, names
+
+
 def _sensitivity(p, config):
     """The :class:`Sensitivity` of ``studies.sensitivity``, its variant scenes added to
     ``p.scenes``; None when the studies or the study are off."""
-    spec = config["studies"]
-    if not spec["enabled"] or not spec["sensitivity"]["enabled"]:
+    spec, names = _study_spec(p, config, "sensitivity")
+    if spec is None:
         return None
-    spec = spec["sensitivity"]
-    names = spec["scenes"] if spec["scenes"] is not None else p.table
-    _check_names("studies.sensitivity.scenes", names, config["scenes"])
     seen = set()
     for k, v in enumerate(spec["variants"]):
         if v["name"] in seen or v["name"] == "baseline":
@@ -304,6 +383,30 @@ def _sensitivity(p, config):
                 key = f"studies/sensitivity/{v}/{name}/s{seed}"
                 p.scenes[key] = _reseeded(varied, seed, f"{name}_{v}_s{seed}")
                 study.members[v][name][seed] = key
+    return study
+
+
+def _engines(p, config):
+    """The :class:`Engines` of ``studies.engines``, its member scenes added to ``p.scenes``;
+    None when the studies or the study are off."""
+    spec, names = _study_spec(p, config, "engines")
+    if spec is None:
+        return None
+    study = Engines(list(names), spec["seeds"], float(spec["dt"]))
+    verlet = {"integrator": {"scheme": "verlet", "dt": study.dt}}
+    runs = {"granular": verlet}
+    for k in spec["ranks"]:
+        runs[engine_label(k)] = {**verlet, "engine": {"name": "lammps", "ranks": k}}
+    for label, overrides in runs.items():
+        study.members[label] = {}
+        for name in names:
+            first = p.scenes[name].particles.seed
+            varied = _scene(f"studies.engines ({label})", overrides, p.scenes[name])
+            study.members[label][name] = {}
+            for seed in range(first, first + study.seeds):
+                key = f"studies/engines/{label}/{name}/s{seed}"
+                p.scenes[key] = _reseeded(varied, seed, f"{name}_{label}_s{seed}")
+                study.members[label][name][seed] = key
     return study
 
 
@@ -356,6 +459,8 @@ def plan(config, figures=None):
     for name, entry in config["scenes"].items():
         p.scenes[name] = _scene(f"scenes.{name}.scene", {**entry["scene"], "name": name}, base)
         p.outputs[name] = entry["outputs"]
+        if entry.get("import"):
+            _imported(p, name, entry)
         _members(p, name, p.scenes[name], entry["seeds"])
     p.table = [n for n in config["run"] if config["scenes"][n]["reference"]]
     for sweep in config["run_sweeps"]:
@@ -373,6 +478,7 @@ def plan(config, figures=None):
     p.study_scenes = list(study) if study is not None else list(p.table)
     _check_names("studies.compaction.scenes", p.study_scenes, p.scenes)
     p.sensitivity = _sensitivity(p, config)
+    p.engines = _engines(p, config)
     _assign_owners(p, config)
     return p
 
@@ -385,7 +491,7 @@ def _assign_owners(p, config):
     order += [k for k in p.scenes if k not in order]
     first = {}
     for key in order:
-        identity = ()
+        identity = (key,) if key in p.imports else ()     # an import is its own
         for file in CHAIN:
             identity += (json.dumps(parameters(p.scenes[key], SCENE_FILES[file]), sort_keys=True,
                                     default=str),)
@@ -416,6 +522,14 @@ def _sensitivity_runs(p):
                    for n, seeds in by_scene.items() for seed, key in seeds.items()]
 
 
+def _engine_runs(p):
+    """The engines study's runs ``[engine, scene, seed, key]``."""
+    if p.engines is None:
+        return []
+    return [[e, n, seed, key] for e, by_scene in p.engines.members.items()
+            for n, seeds in by_scene.items() for seed, key in seeds.items()]
+
+
 def _table_files(p):
     return [p.scene_file(k, "compaction") for n in p.table for k in p.members[n].values()]
 
@@ -444,6 +558,8 @@ _INPUTS = {
     "study-sensitivity": lambda p: {
         f: [p.scene_file(key, f) for *_, key in _sensitivity_runs(p)]
         for f in ("settled", "compaction")},
+    "study-engines": lambda p: {
+        "compaction": [p.scene_file(key, "compaction") for *_, key in _engine_runs(p)]},
     "study-janssen": lambda p: {"columns": [
         p.path("study-janssen-columns", wall_friction=f"{mu:g}")
         for mu in p.config["studies"]["janssen"]["wall_friction"]]},
@@ -469,5 +585,10 @@ _DERIVED = {
         "variants": p.sensitivity.variants if p.sensitivity else {},
         "radii": p.sensitivity.radii if p.sensitivity else [],
         "seeds": p.sensitivity.seeds if p.sensitivity else 0}),
+    "study-engines": (("runs",), lambda p: {"runs": [run[:3] for run in _engine_runs(p)]}),
+    "import-state": (("kind", "dt"), lambda p, scene: {
+        k: p.imports[scene].get(k) for k in ("kind", "dt")}),
+    "import-series": (("kind", "dt"), lambda p, scene: {
+        k: p.imports[scene].get(k) for k in ("kind", "dt")}),
 }
 """Stage -> (the names of the ``params:`` the plan derives for it, the function giving them)."""

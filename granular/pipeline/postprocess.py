@@ -82,8 +82,7 @@ def run_stress_table(scenes, reference_file, out_nc, out_csv, out_md, out_png, a
     table = tables.statistics(written)
     with datasets.atomic_path(out_csv) as tmp:
         table.to_csv(tmp, index=False, float_format="%.6g")
-    with datasets.atomic_path(out_md) as tmp, open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(tables.markdown(table))
+    datasets.write_text(out_md, tables.markdown(table))
     with drawn_by(stage_code("stress-table")):
         stress_ensemble(written, out_png)
     return written

@@ -44,6 +44,8 @@ class Stage:
     - ``simulates``: it runs the engine (numba); ``resources``: ``"simulation"`` or
       ``"analysis"``, how :func:`granular.pipeline.resources.job_resources` sizes its job from
       its scene, or None (the defaults); ``local``: it runs where Snakemake runs.
+    - ``imports``: it makes its scene file from another code's dumps, for the scenes whose
+      config entry has ``import`` (in place of the stage that otherwise makes that file).
     """
     key: str
     scope: str
@@ -61,6 +63,7 @@ class Stage:
     simulates: bool = False
     resources: str = None
     local: bool = False
+    imports: bool = False
 
     def __post_init__(self):
         object.__setattr__(self, "rule", self.rule or self.key.replace("-", "_"))
@@ -69,6 +72,7 @@ class Stage:
 
 _BUILD = ("particles", "material", "contact", "box", "wall_material")
 _RUN = ("gravity", "integrator", "guard")
+_IMPORT = ("material", "contact", "box", "wall_material", "gravity")
 _SIM = "granular.pipeline.simulation"
 _POST = "granular.pipeline.postprocess"
 _STUDY = "granular.studies"
@@ -113,8 +117,10 @@ _STAGES = (
           resources="analysis"),
     Stage("trajectory", "cli", (f"{_SIM}:run_trajectory",), {}, "",
           sections=_BUILD + _RUN, simulates=True, resources="simulation"),
-    Stage("import", "cli", ("granular.pipeline.imported:run_import",), {}, "",
-          sections=("material", "contact", "box", "wall_material", "gravity")),
+    _scene_stage("import-state", ("granular.pipeline.imported:run_import",), "settled",
+                 _IMPORT, imports=True, resources="analysis"),
+    _scene_stage("import-series", ("granular.pipeline.imported:run_import",), "compaction",
+                 _IMPORT, imports=True, resources="analysis"),
     Stage("sweep-summary", "sweep", (f"{_POST}:run_sweep_summary",),
           {"nc": "sweeps/{sweep}/summary.nc"}, "sweeps/{sweep}/logs/summary.log",
           "sweeps/{sweep}/benchmarks/summary.tsv"),
@@ -159,6 +165,9 @@ _STAGES = (
            {"nc": "sensitivity.nc", "md": "sensitivity.md", "png": "sensitivity.png"},
            report={"png": "study_sensitivity.rst"},
            settings={"spheres": "analysis.spheres", "field": "analysis.field"}),
+    _study("study-engines", "engines", (f"{_STUDY}.engines.stages:run_engines",),
+           {"nc": "engines.nc", "md": "engines.md", "png": "engines.png"},
+           report={"md": "study_engines.rst", "png": "study_engines.rst"}),
     Stage("study-janssen-columns", "column", (f"{_STUDY}.janssen.stages:run_columns",),
           {"nc": "studies/janssen/mu{wall_friction}.nc"},
           "studies/logs/janssen_mu{wall_friction}.log",
@@ -185,8 +194,11 @@ STAGE_SECTIONS = {k: s.sections for k, s in STAGES.items() if s.sections}
 SIMULATED_STAGES = tuple(k for k, s in STAGES.items() if s.simulates)
 """The stages that run the engine (their jobs import numba)."""
 
-SCENE_FILES = {s.makes: k for k, s in STAGES.items() if s.makes}
+SCENE_FILES = {s.makes: k for k, s in STAGES.items() if s.makes and not s.imports}
 """Scene file (``initial``, ``settled``, ...) -> the stage that makes it."""
+
+IMPORTED_FILES = {s.makes: k for k, s in STAGES.items() if s.imports}
+"""Scene file -> the stage that makes it from dumps, for a scene that imports."""
 
 SIMULATION_CHAIN = tuple(k for k, s in STAGES.items()
                          if s.scope == "scene" and s.resources == "simulation")

@@ -83,11 +83,18 @@ def job_threads(n_particles, core_seconds):
     return max(1, min(MAX_JOB_THREADS, n_particles // PARTICLES_PER_THREAD))
 
 
+LAMMPS_SLOWER = 4.0
+"""How much more a core of LAMMPS takes than :data:`THROUGHPUT` for the same steps, with its
+binned wall fixes and the dumps the reader takes (benchmarks/README.md, "LAMMPS")."""
+
+
 def kernel_seconds(scene, stage):
     """One-core kernel time (s) a simulating stage may take: steps (simulated time /
-    :func:`time_step_estimate`) times particles over :data:`THROUGHPUT`."""
+    :func:`time_step_estimate`) times particles over :data:`THROUGHPUT` (and
+    :data:`LAMMPS_SLOWER` times that on LAMMPS)."""
     steps = simulated_time(scene, stage) / time_step_estimate(scene)
-    return steps * scene.n_particles / THROUGHPUT[bool(scene.frictional)]
+    slower = LAMMPS_SLOWER if scene.engine.name == "lammps" else 1.0
+    return slower * steps * scene.n_particles / THROUGHPUT[bool(scene.frictional)]
 
 
 def job_priority(scene, stage):
@@ -109,8 +116,12 @@ def job_resources(scene, stage, attempt=1):
       :data:`granular.engine.contact.FMA`), for all but long runs of large scenes, which get
       the parallel kernels (the same result up to the order of summation; the datasets
       record ``kernel_threads``). Snakemake gives a job at most ``--cores``, and
-      ``--set-threads settle=8`` overrides. The runtime stays the one-core estimate: an
-      over-estimate on more threads.
+      ``--set-threads settle=8`` overrides. A lammps scene's ``engine.ranks`` are its threads
+      (one core a rank; without ranks the job's threads become its ranks). The runtime stays
+      the one-core estimate: an over-estimate on more threads.
+    - tasks, cpus_per_task: a lammps job of more than one rank is an MPI job of that many
+      tasks of one CPU each (the SLURM executor's ``--ntasks``); None (no such resource)
+      for every other job.
     - mem_mb: :func:`memory_estimate` of the scene plus :data:`BASELINE_MB`, twice the
       estimate for the analysis and figure stages (they hold the state and its contacts
       as datasets), rounded up to 100 MB; 1.5 times more for each retry (a job killed for
@@ -128,6 +139,8 @@ def job_resources(scene, stage, attempt=1):
     if STAGES[stage].resources == "simulation":
         core_seconds = kernel_seconds(scene, stage)
         threads = job_threads(n, core_seconds)
+        if scene.engine.name == "lammps" and scene.engine.ranks:
+            threads = scene.engine.ranks        # one core a rank
         seconds = STARTUP_S + RUNTIME_SAFETY * core_seconds
     else:
         need *= 2
@@ -135,5 +148,9 @@ def job_resources(scene, stage, attempt=1):
     attempt = max(int(attempt), 1)
     mem_mb = (BASELINE_MB + need / 2 ** 20) * 1.5 ** (attempt - 1)
     runtime = max(RUNTIME_FLOOR_MIN, ceil(seconds / 60.0))
-    return {"threads": threads, "mem_mb": ceil(mem_mb / 100.0) * 100,
-            "runtime": runtime * attempt}
+    out = {"threads": threads, "mem_mb": ceil(mem_mb / 100.0) * 100,
+           "runtime": runtime * attempt, "tasks": None, "cpus_per_task": None}
+    if STAGES[stage].resources == "simulation" and scene.engine.name == "lammps" \
+            and threads > 1:
+        out.update(tasks=threads, cpus_per_task=1)   # an MPI job: a task a rank
+    return out

@@ -146,9 +146,10 @@ def _on_lammps(scene, stage, out, parents, fn, make):
                           title=f"{scene.name}: {stage} on LAMMPS", code=stage_code(stage))
 
 
-def run_settle(scene, out, initial=None, progress_every=5.0):
+def run_settle(scene, out, initial=None, progress_every=5.0, launcher=None):
     """Write ``settled.nc`` from ``initial`` (a state file) or from freshly generated
-    particles, resuming from ``<out>.checkpoint.npz`` when a killed run left one."""
+    particles, resuming from ``<out>.checkpoint.npz`` when a killed run left one. A lammps
+    scene's ranks start by ``launcher`` (:func:`granular.lammps.runs.launcher_command`)."""
     check_memory(scene)                 # here, where the job runs (granular.pipeline.plan)
     parents, particles = (), None
     if initial is not None:
@@ -159,7 +160,7 @@ def run_settle(scene, out, initial=None, progress_every=5.0):
         return _on_lammps(
             scene, "settle", out, parents,
             lambda: lammps_runs.settle(scene, _initial_state(scene, particles), progress_every,
-                                       threads()),
+                                       threads(), launcher),
             lambda r: _lammps_written(datasets.settle_dataset(r[0]), r[1]))
     from ..engine import runs
     return _checkpointed(
@@ -171,8 +172,9 @@ def run_settle(scene, out, initial=None, progress_every=5.0):
                                       code=stage_code("settle")))
 
 
-def run_compact(scene, settled, out, progress_every=5.0):
-    """Write ``compaction.nc`` from a settled state file."""
+def run_compact(scene, settled, out, progress_every=5.0, launcher=None):
+    """Write ``compaction.nc`` from a settled state file (``launcher``: as
+    :func:`run_settle`)."""
     check_memory(scene)
     state, pid = datasets.open_state(settled, ("settle",))
     if scene.engine.name == "lammps":
@@ -180,7 +182,8 @@ def run_compact(scene, settled, out, progress_every=5.0):
         restart = datasets.restart_bytes(settled)
         return _on_lammps(
             scene, "compact", out, (pid,),
-            lambda: lammps_runs.compact(scene, state, progress_every, threads(), restart),
+            lambda: lammps_runs.compact(scene, state, progress_every, threads(), restart,
+                                        launcher),
             lambda r: _lammps_written(datasets.compaction_dataset(r[0]), r[1]))
     from ..engine import runs
     return _checkpointed(

@@ -1,5 +1,6 @@
-"""Figures of the numerical studies: error against run time of the two integrators, and the
-sensitivity of the paper's table to the inputs the paper leaves open.
+"""Figures of the numerical studies: error against run time of the two integrators, the
+sensitivity of the paper's table to the inputs the paper leaves open, and the paper's scenes
+on both engines.
 
 Units: run times s, errors relative (1), shifts in standard deviations of an ensemble (1).
 Every number drawn comes from the study's dataset
@@ -277,3 +278,49 @@ def janssen(ds, out):
         right.set_ylim(0, None)
         right.legend(loc="best")
         F._save(fig, out, F._sources(ds))
+
+
+ENGINE_QUANTITIES = ("eq1_xx", "eq1_yy", "eq1_zz", "eq2_zz", "vertical_strain",
+                     "lateral_weight_fraction", "solid_fraction")
+"""The table quantities the engines figure shows."""
+
+
+def engines(ds, out):
+    """The engines study (``engines.nc``): per scene (rows) and quantity (columns) each
+    engine's members as dots and their mean ± std, in the quantity's display unit; the title
+    of a panel gives each other engine's paired difference in standard deviations. Writes the
+    PNG ``out``."""
+    quantities = [q for q in QUANTITIES if q.name in ENGINE_QUANTITIES]
+    engines_ = list(ds["engine"].values.astype(str))
+    scenes = list(ds["scene"].values.astype(str))
+    colours = {e: f"C{k}" for k, e in enumerate(engines_)}
+    with plt.rc_context(F.STYLE):
+        fig, axes = plt.subplots(len(scenes), len(quantities), squeeze=False,
+                                 figsize=(1.25 * len(quantities) + 0.6, 1.7 * len(scenes) + 0.5),
+                                 layout="constrained")
+        try:
+            for r, scene in enumerate(scenes):
+                for c, q in enumerate(quantities):
+                    ax = axes[r, c]
+                    for k, e in enumerate(engines_):
+                        v = ds[q.name].sel(engine=e, scene=scene).values * q.scale
+                        s = summary(v / q.scale)
+                        ax.plot(np.full(len(v), k) + np.linspace(-0.12, 0.12, len(v)), v, ".",
+                                color=colours[e], ms=2.5, alpha=0.7)
+                        if s["n"]:
+                            ax.errorbar(k + 0.3, s["mean"] * q.scale, s["std"] * q.scale,
+                                        fmt="o", color=colours[e], ms=3, capsize=2, lw=0.8)
+                    d = ds["difference"].sel(scene=scene, quantity=q.name).values[1:]
+                    ax.set_title(f"{q.symbol}\n" + " ".join(f"{x:+.1f}σ" for x in d),
+                                 fontsize=5.5)
+                    ax.set_xticks(range(len(engines_)), engines_ if r == len(scenes) - 1
+                                  else [], rotation=45, ha="right", fontsize=5)
+                    ax.set_xlim(-0.5, len(engines_) - 0.3)
+                    ax.tick_params(labelsize=5)
+                    if c == 0:
+                        ax.set_ylabel(f"{scene}\n({q.unit})" if q.unit else scene, fontsize=6)
+                    elif q.unit:
+                        ax.set_ylabel(f"({q.unit})", fontsize=5)
+            F._save(fig, out, F._sources(ds))
+        finally:
+            plt.close(fig)

@@ -1,9 +1,11 @@
-"""Four studies of the engine and of the paper's results:
+"""Five studies of the engine and of the paper's results:
 
 - :mod:`granular.studies.error_vs_runtime`  error against run time of the two integrators
 - :mod:`granular.studies.stability`         the stability suite on stiff and extreme scenes
 - :mod:`granular.studies.sensitivity`       the sensitivity of the paper's table to the
   inputs the paper leaves open (box, end of settling, sphere radius)
+- :mod:`granular.studies.engines`           the table's scenes on both engines, this
+  project's and LAMMPS
 - :mod:`granular.studies.janssen`           Janssen's columns: walls of their own friction
 - :mod:`granular.studies.scenes`            the hand-placed scenes the studies share
 

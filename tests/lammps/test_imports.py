@@ -156,7 +156,7 @@ def lammps_run(tmp_path_factory):
     from granular.engine.initial import contact_free_state
     state = contact_free_state(sc, generate.particles(sc))
     d = deck.build(sc, state, 2e-4)
-    lo, hi = deck.box(sc, state, d.walls)
+    lo, hi = deck.box(state)
     (tmp / "state.data").write_text(deck.data_file(state, d.binning, lo, hi))
     lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
     cwd = os.getcwd()
@@ -203,3 +203,66 @@ def test_a_lammps_import_balances_every_particle(lammps_run):
     f[:, 2] -= 9.81 * s["mass"]
     dumped = np.stack([a.columns[c] for c in ("fx", "fy", "fz")], axis=1)
     np.testing.assert_allclose(f, dumped, rtol=0, atol=1e-9 * np.abs(dumped).max())
+
+
+RECIPE_LAW = "hertz 220000 60 damping mass_velocity tangential mindlin 88000 0.1667 0.3"
+RECIPE_DECK = """units si
+atom_style sphere
+atom_modify map array
+boundary m m m
+newton off
+comm_modify vel yes
+region box block 0 0.3 0 0.3 0 0.6
+create_box 1 box
+create_atoms 1 random 30 7 NULL overlap 0.065 maxtry 200
+set type 1 diameter 0.06
+set type 1 density 500
+velocity all create 0.0 1
+pair_style granular
+pair_coeff * * ${law}
+fix z_min all wall/gran granular ${law} zplane 0.0 NULL contacts
+fix x_min all wall/gran granular ${law} xplane 0.0 NULL contacts
+fix gravity all gravity 9.81 vector 0 0 -1
+fix integrate all nve/sphere
+timestep 1e-4
+
+"""
+
+
+def test_the_recipes_dumps_of_a_deck_of_ones_own_import_as_a_series(tmp_path):
+    """A deck written by hand with the recipe's computes and dumps (walls as
+    ``f_<wall>[1..8]``, a series every 500 steps): ``granular import lammps`` with globs makes a
+    compaction-like dataset whose Eq. 2 floor stress is the floor fix's own column sum and
+    whose every frame balances every particle against LAMMPS' own forces."""
+    recipe = dumps.PAIR_RECIPE.replace(" N ", " 500 ") + "\n" + \
+        dumps.ATOM_RECIPE.replace(" N ", " 500 ").replace("f_<wall>[*] ...",
+                                                          "f_z_min[*] f_x_min[*]")
+    lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        for line in (RECIPE_DECK.replace("${law}", RECIPE_LAW) + recipe
+                     + "\nrun 1500\n").splitlines():
+            lmp.command(line)
+    finally:
+        lmp.close()
+        os.chdir(cwd)
+    scene = tmp_path / "scene.yaml"
+    scene.write_text("box: {upper: [0.3, 0.3, null], walls: [x_min, z_min]}\n"
+                     "contact: {friction: 0.3, alpha: 1.5}\n")
+    out = tmp_path / "series.nc"
+    assert main(["import", "lammps", "--atoms", str(tmp_path / "atoms.*.dump"), "--pairs",
+                 str(tmp_path / "pairs.*.dump"), "--scene", str(scene), "--out", str(out)]) == 0
+    ds = datasets.open_dataset(out, "compact")
+    assert ds.sizes["time"] == 4 and np.allclose(ds["time"].values, [0, 0.05, 0.1, 0.15])
+    floor = [dumps.frames(str(tmp_path / f"atoms.{k}.dump"))[0] for k in (0, 500, 1000, 1500)]
+    for t, frame in enumerate(floor):
+        fz = frame.columns["f_z_min[4]"].sum()
+        assert ds["wall_force"].values[t, 4, 2] == pytest.approx(-fz, rel=1e-12)
+    a = dumps.frames(str(tmp_path / "atoms.1500.dump"))[0]
+    p = dumps.frames(str(tmp_path / "pairs.1500.dump"))[0]
+    s = dumps.state(a, p, {"x_min": 0.0, "z_min": 0.0})
+    f = net_contact_force(s)
+    f[:, 2] -= 9.81 * s["mass"]
+    dumped = np.stack([a.columns[c] for c in ("fx", "fy", "fz")], axis=1)
+    np.testing.assert_allclose(f, dumped, rtol=0, atol=1e-3 * np.abs(dumped).max())

@@ -42,7 +42,7 @@ def scene(alpha=1.0, mu=0.0, omega=False, **engine):
 def lammps_state(sc, state, dt, tmp):
     """The state LAMMPS reads back after ``run 0`` of the deck of ``sc`` from ``state``."""
     d = deck.build(sc, state, dt)
-    lo, hi = deck.box(sc, state, d.walls)
+    lo, hi = deck.box(state)
     with open(os.path.join(tmp, "state.data"), "w") as fh:
         fh.write(deck.data_file(state, d.binning, lo, hi))
     lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])

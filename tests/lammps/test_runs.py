@@ -9,7 +9,7 @@ import pytest
 from granular.analysis import stress
 from granular.engine import runs as engine_runs
 from granular.engine.engine import Engine
-from granular.engine.status import InstabilityError, SimulationError
+from granular.engine.status import InstabilityError, SettleError, SimulationError
 from granular.io import datasets
 from granular.lammps import deck
 from granular.lammps import runs as lammps_runs
@@ -81,15 +81,15 @@ def test_two_ranks_settle_and_compact_into_the_engines_datasets(on_two_ranks):
     # the compaction's balance: the floor and side walls carry the weight and the top wall
     assert np.abs(comp["equilibrium_error"].values[-1]) < 0.02
     assert (np.diag(comp["stress_eq1"].values[-1]) < 0).all()
-    # the whole box near rest: Eq. 1's moment sum is the walls' and gravity's,
-    # sum_c F (x) C over the wall contacts + sum_p m_p g (x) x_p, up to the particles'
-    # inertia while the wall moves and LAMMPS' half-step wall forces (docs/lammps.md)
-    state = datasets.state_from_dataset(comp)
+    # the settled box at rest: Eq. 1's moment sum is the walls' and gravity's,
+    # sum_c F (x) C over the wall contacts + sum_p m_p g (x) x_p, up to what still moves and
+    # LAMMPS' half-step wall forces (docs/lammps.md)
+    state = datasets.state_from_dataset(settled)
     moments = stress.particle_moments(state).sum(axis=0)
     wall = state["contact_second"] < 0
     rhs = np.einsum("ci,cj->ij", state["contact_force"][wall], state["contact_point"][wall])
     rhs += np.einsum("p,i,pj->ij", state["mass"], np.array(sc.gravity), state["position"])
-    np.testing.assert_allclose(moments, rhs, rtol=0, atol=5e-3 * np.abs(moments).max())
+    np.testing.assert_allclose(moments, rhs, rtol=0, atol=1e-3 * np.abs(moments).max())
 
 
 def _engine_compaction(sc, tmp):
@@ -100,14 +100,19 @@ def _engine_compaction(sc, tmp):
 
 
 def test_the_compaction_continues_the_settles_tangential_histories(on_two_ranks):
-    """From the settle's restart file the frictional packing stays at rest when the wall
-    starts; from its data alone (the histories lost) it slips and gains kinetic energy."""
+    """From the settle's restart file the compaction starts with every contact of the settled
+    state and its force (Eq. 1 at t = 0 is the settled state's), and the frictional packing
+    stays at rest while the wall starts; from its data alone (the histories lost) it slips and
+    gains kinetic energy."""
     sc, tmp = on_two_ranks
     state, _ = datasets.open_state(tmp / "settled.nc", ("settle",))
     short = sc.updated({"compact": {"duration": 0.02, "sample_interval": 0.01}})
     kept, _ = lammps_runs.compact(short, state, restart=datasets.restart_bytes(
         tmp / "settled.nc"))
     lost, _ = lammps_runs.compact(short, state)
+    # (to the walls' recorded forces: the settle's last step's against the restart's own)
+    np.testing.assert_allclose(kept.stress_eq1[0], stress.eq1(state), rtol=0,
+                               atol=1e-4 * np.abs(stress.eq1(state)).max())
     assert kept.kinetic_energy[1] < 10 * sc.settle.kinetic_energy_threshold
     assert lost.kinetic_energy[1] > 10 * kept.kinetic_energy[1]
 
@@ -148,3 +153,23 @@ def test_gear5_and_an_unreachable_tolerance_are_refused_before_any_run():
                              "integrator": {"scheme": "verlet"}})
     with pytest.raises(deck.DeckError, match="engine.wall_stiffness_tolerance' = 0.0001"):
         deck.binning(sc, generate.particles(sc)["radius"])
+
+
+def test_a_settle_out_of_time_keeps_its_last_state_and_writes_no_output(tmp_path):
+    sc = Scene.from_mapping({"name": "small", **SMALL, "settle": {
+        "max_time": 0.05, "window": 0.02, "snapshot_times": []}})
+    simulation.run_generate(sc, tmp_path / "initial.nc")
+    with pytest.raises(SettleError, match=r"settle.max_time = 0.05 s.*Last good state written "
+                                          r"to .*settled.lastgood.nc"):
+        simulation.run_settle(sc, tmp_path / "settled.nc", initial=tmp_path / "initial.nc")
+    assert not (tmp_path / "settled.nc").exists()
+    kept = datasets.open_dataset(tmp_path / "settled.lastgood.nc")
+    assert kept.sizes["particle"] == 60 and kept.sizes["contact"] > 0
+
+
+def test_a_rank_that_dies_stops_the_stage_with_its_exit_code(tmp_path):
+    """No series from the worker (the ranks died, or MPI did not start): the stage stops
+    naming the exit code."""
+    with pytest.raises(SimulationError, match=r"stopped with exit code 3 .*a rank died"):
+        lammps_runs.launch({"mode": "settle"}, 2, str(tmp_path), "settle",
+                           launcher="sh -c 'exit 3' --")

@@ -1,5 +1,6 @@
-"""The code of each stage (granular.pipeline.params): every stage's entry points exist, and
-each stage's fingerprint covers the writing of its output."""
+"""What each stage depends on (granular.pipeline.params): every stage's entry points exist,
+each stage's fingerprint covers the writing of its output, and the engine section counts only
+where it is LAMMPS."""
 
 import re
 from pathlib import Path
@@ -37,3 +38,20 @@ def test_every_figure_of_the_table_has_its_own_code():
 def test_an_unknown_stage_is_a_key_error():
     with pytest.raises(KeyError):
         stage_code("setle")
+
+
+def test_the_engine_counts_only_when_it_is_lammps_and_then_with_its_version():
+    """A scene on this project's engine keeps the parameters (and so the ids) it had before
+    the engine section existed; a lammps scene's parameters name the engine and LAMMPS'
+    version, and a rule rebuilds the same scene from them."""
+    from granular.lammps import version
+    from granular.model.scene import Scene
+    from granular.pipeline.params import parameters, scene_from_params
+    ours = Scene.from_mapping({"name": "a"})
+    assert "engine" not in parameters(ours, "settle")
+    sc = Scene.from_mapping({"name": "a", "integrator": {"scheme": "verlet"},
+                             "engine": {"name": "lammps", "ranks": 2}})
+    p = parameters(sc, "settle")
+    assert p["engine"]["lammps_version"] == version() and p["engine"]["ranks"] == 2
+    assert scene_from_params(p, "a") == sc
+    assert parameters(sc.updated({"engine": {"ranks": 1}}), "settle") != p

@@ -14,7 +14,7 @@ from snakemake.utils import validate
 
 from granular.io import provenance
 from granular.io.provenance import PACKAGE
-from granular.pipeline.plan import plan
+from granular.pipeline.plan import ConfigError, plan
 from granular.pipeline.registry import SIMULATED_STAGES, STAGES, rule_stage
 from granular.sources import imports_top, module_paths
 
@@ -173,3 +173,46 @@ def test_studies_off_plans_no_study_job():
     stages = {stage for stage, _ in plan(cfg, FIGURES).jobs()}
     assert not any(s.startswith("study-") for s in stages)
     assert {"generate", "stress-table", "catalog"} <= stages
+
+
+LIGGGHTS = ROOT / "tests" / "data" / "liggghts"
+
+
+def _imported(**entry):
+    cfg = _config()
+    cfg["scenes"]["theirs"] = {"scene": {"box": {"upper": [0.3, 0.3, None]}},
+                               "outputs": ["settled", "spheres", "field"], "reference": None,
+                               "seeds": 1, "import": {"kind": "liggghts",
+                                                      "atoms": str(LIGGGHTS / "atoms.dump"),
+                                                      "pairs": str(LIGGGHTS / "pairs.dump"),
+                                                      "dt": 5e-5}, **entry}
+    cfg["run"] = ["theirs"]
+    cfg["run_sweeps"], cfg["studies"]["enabled"] = [], False
+    return cfg
+
+
+def test_a_scene_that_imports_its_dumps_is_analysed_without_simulating():
+    """Its settled state comes from the import stage, which reads the dumps (a source);
+    spheres and field read it as they read a settled state; nothing generates or settles."""
+    p = plan(_imported(), FIGURES)
+    jobs = {stage: wc for stage, wc in p.jobs()}
+    assert {"import-state", "spheres", "field"} <= set(jobs)
+    assert not {"generate", "settle", "compact"} & set(jobs)
+    assert p.inputs("import-state", scene="theirs") == {
+        "atoms": [str(LIGGGHTS / "atoms.dump")], "pairs": [str(LIGGGHTS / "pairs.dump")]}
+    assert p.inputs("spheres", scene="theirs")["state"] == p.path("import-state", scene="theirs")
+    assert p.params("import-state", scene="theirs")["kind"] == "liggghts"
+    assert p.import_pattern() == "theirs"
+
+
+@pytest.mark.parametrize("entry, key, words", [
+    ({"outputs": ["compaction"]}, "scenes.theirs.outputs", "import.series"),
+    ({"outputs": ["figures"]}, "scenes.theirs.outputs", "figures (fig4-7_reactions)"),
+    ({"outputs": ["initial"]}, "scenes.theirs.outputs", "no initial state"),
+    ({"seeds": 3}, "scenes.theirs.seeds", "seeds: 1"),
+    ({"import": {"kind": "lammps", "atoms": "/nonexistent/a.dump", "pairs": "p.dump"}},
+     "scenes.theirs.import", "matches no file"),
+])
+def test_an_import_that_cannot_make_what_its_scene_asks_is_refused(entry, key, words):
+    with pytest.raises(ConfigError, match=re.escape(key) + ".*" + re.escape(words)):
+        plan(_imported(**entry), FIGURES)

@@ -370,3 +370,31 @@ def test_a_job_checks_the_memory_of_its_own_allocation(cluster, tmp_path):
     assert "'particles.count' = 150000 is too large" in log, log
     assert "0.1 GiB is available to it" in log and "SLURM job's allocation" in log, log
     assert not (wd / "results/big/initial.nc").exists()
+
+
+def test_a_lammps_member_on_two_tasks_runs_through_the_clusters_mpi(cluster, tmp_path):
+    """A frictional smoke scene settled by LAMMPS on two ranks, through the SLURM profile: the
+    rule asks for two tasks of one CPU (an MPI job: the executor runs the script in the
+    allocation, without its own srun), the job starts its ranks with ``srun --mpi=pmi2`` (the
+    launcher inside an allocation), and the dataset records the two ranks MPI ran."""
+    wd = copy_workflow(tmp_path / "wd")
+    (wd / "config" / "engines.yaml").write_text(yaml.safe_dump(
+        {"studies": {"engines": {"ranks": [2], "seeds": 2}}}))
+    target = "results/smoke/studies/engines/lammps-2ranks/smoke_mu0.3/s1/settled.nc"
+    args = [target, "--workflow-profile", "workflow/profiles/slurm", "--configfile",
+            "config/smoke.yaml", "config/engines.yaml", "--jobs", "2",
+            "--slurm-status-command", "squeue", "--slurm-init-seconds-before-status-checks",
+            "1", "--seconds-between-status-checks", "1", "--latency-wait", "5",
+            "--slurm-keep-successful-logs"]
+    proc = subprocess.run([sys.executable, "-m", "snakemake", *args], cwd=wd, env=cluster.env,
+                          capture_output=True, text=True, timeout=400)
+    assert proc.returncode == 0, f"{proc.stdout}\n{proc.stderr}\n{cluster.diagnostics()}"
+    settled = xr.open_dataset(wd / target)
+    assert settled.attrs["engine"] == "lammps" and settled.attrs["lammps_ranks"] == 2
+    jobs = _slurm_jobs(wd)
+    records = {r["JobId"]: r for r in cluster.completed_jobs()}
+    settle = [j for j, (rule, _) in jobs.items() if rule == "settle"]
+    assert len(settle) == 1 and records[settle[0]]["JobState"] == "COMPLETED"
+    assert int(records[settle[0]]["ProcCnt"]) == 2, records[settle[0]]
+    log = (wd / "results/smoke/studies/engines/lammps-2ranks/smoke_mu0.3/s1/logs/settle.log")
+    assert "2 ranks" in log.read_text()

@@ -76,14 +76,22 @@ def threads_of(stage):
 
 def resources_of(stage):
     """`resources: **resources_of(...)`: mem_mb and runtime (minutes) of a job of a scene
-    stage from its scene; a retried job (`attempt` > 1) asks for more."""
+    stage from its scene; a retried job (`attempt` > 1) asks for more. A LAMMPS job on
+    several ranks adds tasks, cpus_per_task and `mpi`, the command that starts its ranks
+    (config `mpi_launcher`; "auto": granular.lammps.runs.launcher_command chooses); None
+    leaves a resource out."""
 
     def entry(key):
         return lambda wildcards, attempt: job_resources(
             PLAN.scenes[wildcards.scene], stage, attempt
         )[key]
 
-    return {key: entry(key) for key in ("mem_mb", "runtime")}
+    def mpi(wildcards, attempt):
+        tasks = job_resources(PLAN.scenes[wildcards.scene], stage, attempt)["tasks"]
+        return config["mpi_launcher"] if tasks else None
+
+    keys = ("mem_mb", "runtime", "tasks", "cpus_per_task")
+    return {**{key: entry(key) for key in keys}, "mpi": mpi}
 
 
 def priority_of(stage):

@@ -54,3 +54,43 @@ rule compact:
         **params("compact"),
     script:
         "../scripts/compact.py"
+
+
+# A scene whose config entry has `import`: its settled state (and compaction) from another
+# code's dumps, in place of settle (and compact); the other scenes never match these rules.
+ruleorder: import_state > settle
+ruleorder: import_series > compact
+
+
+rule import_state:
+    input:
+        unpack(inputs("import-state")),
+    output:
+        **outputs("import-state"),
+    log:
+        log_of("import-state"),
+    benchmark:
+        benchmark_of("import-state")
+    wildcard_constraints:
+        scene=PLAN.import_pattern(),
+    params:
+        **params("import-state"),
+    script:
+        "../scripts/import_state.py"
+
+
+rule import_series:
+    input:
+        unpack(inputs("import-series")),
+    output:
+        **outputs("import-series"),
+    log:
+        log_of("import-series"),
+    benchmark:
+        benchmark_of("import-series")
+    wildcard_constraints:
+        scene=PLAN.import_pattern(),
+    params:
+        **params("import-series"),
+    script:
+        "../scripts/import_series.py"

@@ -1,6 +1,6 @@
 # Numerical studies under results/studies/: error against run time of Gear-5 and Verlet, the
-# stability suite, the sensitivity of the paper's table and Janssen's columns. Settings: the
-# config's `studies:` section (defaults in workflow/schemas/config.schema.yaml); what each
+# stability suite, the sensitivity of the paper's table, the two engines and Janssen's
+# columns. Settings: the config's `studies:` section (defaults in workflow/schemas/config.schema.yaml); what each
 # reads and writes: granular.pipeline.registry and granular.pipeline.plan.
 
 
@@ -60,6 +60,21 @@ rule study_sensitivity:
         **params("study-sensitivity"),
     script:
         "../scripts/study_sensitivity.py"
+
+
+rule study_engines:
+    input:
+        unpack(inputs("study-engines")),
+    output:
+        **outputs("study-engines"),
+    log:
+        log_of("study-engines"),
+    benchmark:
+        benchmark_of("study-engines")
+    params:
+        **params("study-engines"),
+    script:
+        "../scripts/study_engines.py"
 
 
 rule study_janssen_columns:

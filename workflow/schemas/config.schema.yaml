@@ -16,6 +16,10 @@ properties:
     type: string
     default: results
     description: folder of all outputs
+  mpi_launcher:
+    type: string
+    default: auto
+    description: how a LAMMPS job on several ranks starts them, a command taking -n K (srun --mpi=pmi2, mpiexec); auto is srun --mpi=pmi2 inside a SLURM allocation, else the mpich wheel's mpiexec (granular.lammps.runs.launcher_command)
   base:
     type: object
     default: {}
@@ -49,6 +53,27 @@ properties:
           description: >-
             realisations of the scene: its own generator seed and the next seeds - 1 ones
             (results/ensembles/{scene}/s{seed}); the paper's table reports their spread
+        import:
+          type: [object, "null"]
+          default: null
+          additionalProperties: false
+          required: [kind, atoms, pairs]
+          description: >-
+            the scene's settled state (and compaction) from another code's dumps instead of
+            simulating it (granular import; docs/lammps.md); its scene gives the box and the law
+          properties:
+            kind: {enum: [lammps, liggghts], description: the code that wrote the dumps}
+            atoms: {type: string, description: the settled state's atom dump (a path, relative to the working folder)}
+            pairs: {type: string, description: the settled state's pair dump}
+            dt: {type: [number, "null"], exclusiveMinimum: 0, description: time step (s) of dumps without ITEM TIME (default none)}
+            series:
+              type: [object, "null"]
+              additionalProperties: false
+              required: [atoms, pairs]
+              description: a compaction as a series of dumps (quoted globs), for the compaction's outputs
+              properties:
+                atoms: {type: string}
+                pairs: {type: string}
   sweeps:
     type: object
     default: {}
@@ -179,6 +204,23 @@ properties:
             default: []
             items: {type: number, exclusiveMinimum: 0}
             description: representative-sphere radii (m) compared with analysis.spheres.radius on the field
+      engines:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: the table scenes on both engines, this project's and LAMMPS (results/studies/engines.*)
+        properties:
+          enabled: {type: boolean, default: true, description: run the engines study}
+          scenes: {type: [array, "null"], items: {type: string}, default: null, description: scenes both engines run (null = the table's scenes)}
+          seeds: {type: integer, minimum: 2, default: 4, description: the first seeds of each scene that each engine runs}
+          dt: {type: number, exclusiveMinimum: 0, default: 1.0e-4, description: the explicit velocity-Verlet time step of every member (s)}
+          ranks:
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {type: integer, minimum: 1}
+            default: [1]
+            description: the MPI rank counts LAMMPS runs the members on (each a column of the study)
       janssen:
         type: object
         default: {}

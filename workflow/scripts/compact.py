@@ -5,4 +5,5 @@ from granular.pipeline.params import scene_from_params
 log_to(snakemake.log[0])
 simulation.set_threads(snakemake.threads)
 scene = scene_from_params(snakemake.params.scene, snakemake.params.name)
-simulation.run_compact(scene, snakemake.input[0], snakemake.output[0])
+simulation.run_compact(scene, snakemake.input[0], snakemake.output[0],
+                        launcher=snakemake.resources.get("mpi"))

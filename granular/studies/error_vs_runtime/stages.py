@@ -59,6 +59,5 @@ def run_summary(inputs, out_nc, out_png, out_md, target=TARGET, ensemble=None, e
                    title="error against run time", code=stage_code("study-error-vs-runtime"))
     written = datasets.open_dataset(out_nc, "study-error-vs-runtime")
     error_vs_runtime(written, out_png)
-    with datasets.atomic_path(out_md) as tmp, open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(markdown(written))
+    datasets.write_text(out_md, markdown(written))
     return written

@@ -77,7 +77,6 @@ def run_summary(inputs, out_nc, out_md, out_png):
     datasets.write(ds, out_nc, "study-janssen", {}, [d.attrs["dataset_id"] for d in loaded],
                    title="Janssen columns and fits", code=stage_code("study-janssen"))
     written = datasets.open_dataset(out_nc, "study-janssen")
-    with datasets.atomic_path(out_md) as tmp, open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(markdown(written))
+    datasets.write_text(out_md, markdown(written))
     draw(written, out_png)
     return written

@@ -71,8 +71,7 @@ def run_sensitivity(runs, variants, radii, seeds, spheres, field_spacing, out_nc
                    title="sensitivity of the table to the open inputs",
                    code=stage_code("study-sensitivity"))
     written = datasets.open_dataset(out_nc, "study-sensitivity")
-    with datasets.atomic_path(out_md) as tmp, open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(markdown(written))
+    datasets.write_text(out_md, markdown(written))
     with drawn_by(stage_code("study-sensitivity")):
         figure(written, out_png)
     return written

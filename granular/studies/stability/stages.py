@@ -39,6 +39,5 @@ def run_table(inputs, out_nc, out_md):
                    [d.attrs["dataset_id"] for d in loaded], title="stability suite",
                    code=stage_code("study-stability-table"))
     written = datasets.open_dataset(out_nc, "study-stability-table")
-    with datasets.atomic_path(out_md) as tmp, open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(markdown(written))
+    datasets.write_text(out_md, markdown(written))
     return written
