@@ -11,8 +11,9 @@ tolerances, the walls as per-group ``fix wall/gran ... contacts``, velocity Verl
 ``lmp`` under its ``mpiexec``), then granular's Gear-5 and Verlet on one thread
 (``benchmarks/throughput.py``), one after the other, so that a ratio compares runs made under
 the same load. LAMMPS' time is its own "Loop time" of ``--steps`` steps after 100 of warm-up,
-at dt = 1e-4 s. With ``--large``: the tiled N = 506 880 packing of ``benchmarks/scaling.py``
-(mu = 0.3), LAMMPS on 1 and 2 ranks against granular Gear-5 on 1 and 2 threads.
+at dt = 1e-4 s (10 of warm-up at large N). With ``--large``: the tiled N = 506 880 packing of
+``benchmarks/scaling.py`` (mu = 0.3), LAMMPS on 1 and 2 ranks against granular Gear-5 on 1
+and 2 threads.
 
 Each line: ``{"case", "N", "steps", "dt", "seconds", "particle_steps_per_s", "round"}`` (and
 ``"ranks"`` or ``"threads"``); then per case the best round, its ratio to LAMMPS on one rank
@@ -44,7 +45,7 @@ MEAN = {"stiffness_tolerance": 0.1, "wall_stiffness_tolerance": 0.1}
 and one for the walls (7.7 % off at the extreme radii), the deck the issue measured."""
 
 
-def lammps_case(state, mu, steps, ranks, label, tolerances=None):
+def lammps_case(state, mu, steps, ranks, label, tolerances=None, warmup=WARMUP):
     """LAMMPS on ``ranks`` ranks from ``state``: its loop time of ``steps`` steps, the deck of
     the lammps engine (with ``tolerances``, :data:`MEAN` for one type and group)."""
     from granular.lammps import deck
@@ -60,7 +61,7 @@ def lammps_case(state, mu, steps, ranks, label, tolerances=None):
         with open(os.path.join(tmp, "state.data"), "w") as fh:
             fh.write(deck.data_file(state, d.binning, lo, hi))
         with open(os.path.join(tmp, "in.bench"), "w") as fh:
-            fh.write(d.text + f"run {WARMUP}\nrun {steps}\n")
+            fh.write(d.text + f"run {warmup}\nrun {steps}\n")
         cmd = launcher_command("mpiexec", ranks) + [lmp, "-in", "in.bench", "-log", "none",
                                                      "-nocite"]
         res = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp,
@@ -123,9 +124,9 @@ def main():
             from scaling import tile
             state = tile(settled_state(0.3, args.settled_dir), 16, 16)
             ref = "lammps-mu0.3-N506880-1rank"
-            keep(lammps_case(state, 0.3, args.large_steps, 1, ref), 0, ref)
-            keep(lammps_case(state, 0.3, args.large_steps, 2, "lammps-mu0.3-N506880-2ranks"),
-                 0, ref)
+            keep(lammps_case(state, 0.3, args.large_steps, 1, ref, warmup=10), 0, ref)
+            keep(lammps_case(state, 0.3, args.large_steps, 2, "lammps-mu0.3-N506880-2ranks",
+                             warmup=10), 0, ref)
             for t in (1, 2):
                 line = granular_threads(state, 0.3, args.large_steps, t)
                 line["case"] = f"gear5-mu0.3-N506880-{t}threads"

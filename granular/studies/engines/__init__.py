@@ -12,7 +12,8 @@ paired, as the sensitivity study's (:func:`granular.studies.sensitivity.summary.
 difference within two standard errors of zero is noise; one beyond is explained by a stated
 departure of the LAMMPS mapping (docs/lammps.md) or reported as a finding. Further LAMMPS
 rank counts (``studies.engines.ranks``) add members run on that many MPI ranks, compared the
-same way: MPI runs are not bit-identical, so they are the same packing only statistically.
+same way: MPI runs are not promised to be bit-identical, so they are compared in the
+ensemble's statistics.
 
 Modules: :mod:`.summary` (the dataset), :mod:`.report` (the Markdown), :mod:`.stages` (the
 workflow's file-to-file step); the figure is :func:`granular.plots.studies.engines`.
