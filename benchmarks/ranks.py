@@ -7,8 +7,9 @@ solid fraction of the settled state.
     python benchmarks/ranks.py [--results results] [--scene paper_mu0.3] [--seeds 1 2 3 4]
 
 Per engine and seed: ``{"engine", "scene", "seed", "height_m", "solid_fraction",
-"settle_time_s"}`` (the height is the top of the highest particle, the solid fraction the
-particles' volume over the box the walls and that height bound); then per engine the mean
+"settle_time_s", "positions_equal_lammps_1rank"}`` (the height is the top of the highest
+particle, the solid fraction the particles' volume over the box the walls and that height
+bound); then per engine the mean
 and standard deviation, and the paired difference from LAMMPS on one rank in standard
 deviations of its members (``granular.studies.sensitivity.summary.shift``). MPI runs are not
 bit-identical: the same packing is expected only statistically. Saved under
@@ -29,7 +30,8 @@ ENGINES = ("lammps", "lammps-2ranks", "granular")
 
 
 def measures(path):
-    """``(height (m), solid fraction, settle time (s))`` of a settled state file."""
+    """``(height (m), solid fraction, settle time (s), positions (m))`` of a settled state
+    file."""
     from granular.io import datasets
     ds = datasets.open_dataset(path, "settle")
     s = datasets.state_from_dataset(ds)
@@ -38,7 +40,7 @@ def measures(path):
     walls = dict(zip(s["wall_labels"], s["wall_position"]))
     area = (walls["x_max"] - walls["x_min"]) * (walls["y_max"] - walls["y_min"])
     solid = float((4.0 / 3.0 * np.pi * r ** 3).sum() / (area * (height - walls["z_min"])))
-    return height, solid, float(ds["time"].values[-1])
+    return height, solid, float(ds["time"].values[-1]), pos
 
 
 def main():
@@ -54,10 +56,12 @@ def main():
             for seed in args.seeds:
                 path = os.path.join(args.results, "studies", "engines", engine, args.scene,
                                     f"s{seed}", "settled.nc")
-                h, phi, t = measures(path)
-                got[(engine, seed)] = (h, phi)
+                h, phi, t, pos = measures(path)
+                got[(engine, seed)] = (h, phi, pos)
+                same = bool(np.array_equal(pos, got[("lammps", seed)][2]))
                 rec.line({"engine": engine, "scene": args.scene, "seed": seed, "height_m": h,
-                          "solid_fraction": phi, "settle_time_s": t})
+                          "solid_fraction": phi, "settle_time_s": t,
+                          "positions_equal_lammps_1rank": same})
         for engine in ENGINES:
             for k, name in enumerate(("height_m", "solid_fraction")):
                 v = np.array([got[(engine, s)][k] for s in args.seeds])
