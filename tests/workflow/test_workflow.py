@@ -284,15 +284,20 @@ def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
     assert all(k in ({"box"}, {"settle"}) for k in kinds)
     regenerated = sum(k == {"box"} for k in kinds) * runs      # a new box, a new packing
     resettled = len(kinds) * runs
+    # the engines study: each engine settles and compacts the first seeds of each table
+    # scene, from their members' grids (Verlet: nothing else to share)
+    engines = base["studies"].get("engines", {})
+    engine_runs = (1 + len(engines.get("ranks", [1]))) * len(run) * engines.get("seeds", 4)
     made = sum(members.values()) + n_cases - shared
-    expected = {"generate": made + regenerated, "settle": made + resettled,
-                "compact": made + resettled, "spheres": len(run), "field": len(run),
+    expected = {"generate": made + regenerated, "settle": made + resettled + engine_runs,
+                "compact": made + resettled + engine_runs, "spheres": len(run),
+                "field": len(run),
                 "figure": len(figures) * len(run), "vtp": len(run),
                 "sweep_summary": len(sweeps), "sweep_figures": len(sweeps),
                 "paper_reference": 1, "stress_table": 1, "catalog": 1, "all": 1,
                 "study_analytic": 1, "study_compaction": 1, "study_error_vs_runtime": 1,
                 "study_stability_cases": 1, "study_deep_column": 1, "study_stability": 1,
-                "study_sensitivity": 1,
+                "study_sensitivity": 1, "study_engines": 1,
                 "study_janssen_columns": len(base["studies"]["janssen"]["wall_friction"]),
                 "study_janssen": 1}
     assert counts == expected
