@@ -247,13 +247,14 @@ def box(state):
     return lower, upper
 
 
-def build(scene, state, dt, moving=None, datafile="state.data", restart=None):
+def build(scene, state, dt, moving=None, datafile="state.data", restart=None, at=(0, 0.0)):
     """The :class:`Deck` of ``scene`` from ``state`` (a state dict) at time step ``dt`` (s).
     ``moving``: ``(label, start position (m), velocity (m/s))`` of a wall driven at constant
     velocity (the compaction's), or None. ``restart``: a LAMMPS restart file of the state
     (the end of a lammps settle) to start from instead of the data file: it carries the
     contacts' tangential histories, which a data file cannot; the walls keep their fix ids,
-    so theirs carry over too."""
+    so theirs carry over too. ``at``: ``(step, time (s))`` the restart's run goes on from
+    (a checkpoint's; 0 for a new stage)."""
     _check_damping(scene)
     hertz = scene.contact.alpha == 1.5
     b = binning(scene, state["radius"])
@@ -266,7 +267,8 @@ def build(scene, state, dt, moving=None, datafile="state.data", restart=None):
         cmd = ["units si", "atom_style sphere", "atom_modify map array", "boundary m m m",
                "newton off", "comm_modify vel yes", f"read_data {datafile}"]
     else:
-        cmd = [f"read_restart {restart}", "reset_timestep 0 time 0.0", "comm_modify vel yes"]
+        cmd = [f"read_restart {restart}", f"reset_timestep {at[0]} time {at[1]:.17g}",
+               "comm_modify vel yes"]
     # the pair style again after a restart too: LAMMPS 2025 restores its coefficients but not
     # its cutoffs (no ghost atoms, pairs missed); the histories stay with the atoms
     cmd += [f"neighbor {skin:.17g} bin", "neigh_modify delay 0 every 1 check yes",

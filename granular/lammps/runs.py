@@ -15,6 +15,7 @@ there is one. LAMMPS' version, the deck as run and the rank count go into the da
 attributes (:func:`attributes`).
 """
 
+import contextlib
 import json
 import logging
 import os
@@ -98,6 +99,9 @@ def launch(job, ranks, folder, what, launcher=None):
     path = os.path.join(folder, "job.json")
     with open(path, "w") as fh:
         json.dump({**job, "folder": folder}, fh)
+    series_path = os.path.join(folder, "series.json")
+    if os.path.exists(series_path):           # an earlier attempt's, in a kept folder
+        os.remove(series_path)
     cmd = launcher_command(launcher, ranks) + [sys.executable, "-m", "granular.lammps.worker",
                                                path]
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -112,7 +116,6 @@ def launch(job, ranks, folder, what, launcher=None):
         if line:
             log.info("%s", line)
     rc = proc.wait()
-    series_path = os.path.join(folder, "series.json")
     if not os.path.exists(series_path):
         lammps_log = os.path.join(folder, "log.lammps")
         last = open(lammps_log).read().splitlines()[-15:] if os.path.exists(lammps_log) else []
@@ -145,11 +148,45 @@ def law(scene):
                      {lb: c.gamma_t for lb, c in wc.items()})
 
 
+@contextlib.contextmanager
+def run_folder(workdir, key):
+    """The folder a run works in: ``workdir`` (kept for a later run to resume from; one of
+    another ``key``, a stage's dataset id, is emptied first), or a temporary one when None.
+    Yields ``(folder, checkpoint)``, the checkpoint's json (None without one)."""
+    if workdir is None:
+        with tempfile.TemporaryDirectory(prefix="granular-lammps-") as folder:
+            yield folder, None
+        return
+    workdir = os.path.abspath(workdir)       # the ranks run in it, by absolute paths
+    stamp = os.path.join(workdir, "key")
+    if os.path.isdir(workdir) and (not os.path.exists(stamp) or
+                                   open(stamp).read() != key):
+        shutil.rmtree(workdir)
+    os.makedirs(workdir, exist_ok=True)
+    with open(stamp, "w") as fh:
+        fh.write(key)
+    ckpt = os.path.join(workdir, "ckpt.json")
+    saved = None
+    if os.path.exists(ckpt):
+        with open(ckpt) as fh:
+            saved = json.load(fh)
+        if not os.path.exists(os.path.join(workdir, saved["restart"])):
+            saved = None
+    yield workdir, saved
+
+
 def _run(scene, state, dt, mode, max_steps, interval, ranks, progress_every, moving=None,
-         every_sample=False, restart=None, launcher=None):
-    d = decks.build(scene, state, dt, moving, restart=None if restart is None else "in.restart")
+         every_sample=False, restart=None, launcher=None, workdir=None, key=""):
     good = scene.checkpoint.interval or 1.0
-    with tempfile.TemporaryDirectory(prefix=f"granular-lammps-{mode}-") as folder:
+    with run_folder(workdir, key) as (folder, saved):
+        if saved is not None:
+            log.info("%s on LAMMPS: resuming from checkpoint at t = %.4g s", mode,
+                     saved["step"] * dt)
+            d = decks.build(scene, state, dt, moving, restart=saved["restart"],
+                            at=(saved["step"], saved["step"] * dt))
+        else:
+            d = decks.build(scene, state, dt, moving,
+                            restart=None if restart is None else "in.restart")
         if restart is not None:
             with open(os.path.join(folder, "in.restart"), "wb") as fh:
                 fh.write(restart)
@@ -162,6 +199,8 @@ def _run(scene, state, dt, mode, max_steps, interval, ranks, progress_every, mov
                "dump_atoms": d.dump_atoms, "dump_pairs": d.dump_pairs,
                "dump_every_sample": every_sample, "good_interval": good,
                "progress_every": progress_every,
+               "checkpoint": workdir is not None and scene.checkpoint.interval is not None,
+               "resume": saved,
                "settle": {"kinetic_energy_threshold": s.kinetic_energy_threshold,
                           "window": s.window, "max_time": s.max_time,
                           "sample_interval": s.sample_interval,
@@ -213,7 +252,8 @@ def _dt(scene, state, interval):
     return align_dt(dt, interval) if scene.integrator.dt == "auto" else dt
 
 
-def settle(scene, particles, progress_every=5.0, threads=1, launcher=None):
+def settle(scene, particles, progress_every=5.0, threads=1, launcher=None, workdir=None,
+           key=""):
     """Stage 1 in LAMMPS (:func:`granular.engine.runs.settle`'s rule and result): returns
     ``(SettleResult, Run)``; the :class:`Run` holds LAMMPS' restart file of the settled state
     (what a lammps compaction continues from). ``particles``: a state dict (``initial.nc``'s)."""
@@ -221,13 +261,14 @@ def settle(scene, particles, progress_every=5.0, threads=1, launcher=None):
     dt = _dt(scene, particles, s.sample_interval)
     run, final, _, snaps = _run(scene, particles, dt, "settle", int(round(s.max_time / dt)),
                                 s.sample_interval, ranks_of(scene, threads), progress_every,
-                                launcher=launcher)
+                                launcher=launcher, workdir=workdir, key=key)
     ser = run.series
     return SettleResult(final, np.array(ser["time"]), np.array(ser["ke"]),
                         np.array(ser["ke_trans"]), snaps, dt), run
 
 
-def compact(scene, state, progress_every=5.0, threads=1, restart=None, launcher=None):
+def compact(scene, state, progress_every=5.0, threads=1, restart=None, launcher=None,
+            workdir=None, key=""):
     """Stage 2 in LAMMPS (:func:`granular.engine.runs.compact`'s result): the wall
     ``compact.wall``, placed touching the outermost particle, moves at ``compact.velocity``;
     every sample's state is dumped and read. ``restart``: the settle's restart file (bytes),
@@ -244,7 +285,7 @@ def compact(scene, state, progress_every=5.0, threads=1, restart=None, launcher=
     run, final, frames, _ = _run(scene, state, dt, "compact", int(round(c.duration / dt)),
                                  c.sample_interval, ranks_of(scene, threads), progress_every,
                                  moving, every_sample=True, restart=restart,
-                                 launcher=launcher)
+                                 launcher=launcher, workdir=workdir, key=key)
     a = imports.compaction_rows(frames)
     ser = run.series
     weight = float(state["mass"].sum() * np.linalg.norm(scene.gravity))

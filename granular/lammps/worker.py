@@ -6,7 +6,9 @@ the most steps, the dump arguments and, for a settle, the scene's settle section
 runs the same commands (LAMMPS splits the box among them); rank 0 writes into the job's
 folder: ``series.json`` (time, kinetic energies and, when done, ``status``), the dumps of the
 sampled steps (``atoms.<step>.dump``, ``pairs.<step>.dump``), the last good pair of dumps
-(``good.*``), the deck as run (``in.lammps``) and LAMMPS' log. Progress goes to stderr, a line
+(``good.*``), with a checkpoint a restart file and the series up to it (``ckpt.<step>.restart``,
+``ckpt.json``; a job given ``resume`` goes on from them), the deck as run (``in.lammps``) and
+LAMMPS' log. Progress goes to stderr, a line
 every ``progress_every`` seconds.
 
 Units: SI. A particle that moves more than its radius in a step stops the run (it is
@@ -71,6 +73,10 @@ def run(job):
         if job["mode"] == "settle" else None
     series = {"step": [], "time": [], "ke": [], "ke_trans": [], "snapshots": {},
               "version": lmp.version(), "ranks": comm.Get_size()}
+    resume = job.get("resume")
+    if resume is not None:                      # a checkpoint's series and step
+        series.update({k: v for k, v in resume["series"].items()
+                       if k not in ("version", "ranks")})
     start, last_note = _time.perf_counter(), 0.0
     good_every = max(1, int(round(job["good_interval"] / (every * dt))))
 
@@ -100,6 +106,22 @@ def run(job):
         if (len(series["step"]) - 1) % good_every == 0:
             _dump(lmp, job, folder, "good.*.dump")
             series["good_step"] = step
+            if job["checkpoint"] and step > 0:
+                checkpoint(step)
+
+    def checkpoint(step):
+        """A restart file of this step and the series up to it, the json written last (it
+        names the restart), so that a kill leaves one whole checkpoint."""
+        name = f"ckpt.{step}.restart"
+        lmp.command(f"write_restart {os.path.join(folder, name)}")
+        if me == 0:
+            tmp = os.path.join(folder, "ckpt.json.tmp")
+            with open(tmp, "w") as fh:
+                json.dump({"step": step, "restart": name, "series": series}, fh)
+            os.replace(tmp, os.path.join(folder, "ckpt.json"))
+            for old in os.listdir(folder):
+                if old.startswith("ckpt.") and old.endswith(".restart") and old != name:
+                    os.remove(os.path.join(folder, old))
 
     def note(step, force=False):
         nonlocal last_note
@@ -112,12 +134,13 @@ def run(job):
                   f"{series['ke'][-1]:.4g} J", file=sys.stderr, flush=True)
             last_note = now
 
-    status, step = "done", 0
+    status, step = "done", resume["step"] if resume is not None else 0
     try:
         for c in job["deck"]:
             lmp.command(c)
         lmp.command("run 0 post no")
-        sample(0)
+        if resume is None:
+            sample(0)
         judged = series["ke_trans"] if settle and settle.energy == "translational" \
             else series["ke"]
         while step < max_steps:

@@ -15,6 +15,7 @@ module: generating particles that touch nothing needs neither
 """
 
 import os
+import shutil
 
 import numpy as np
 
@@ -139,11 +140,22 @@ def _lammps_written(ds, run):
 
 
 def _on_lammps(scene, stage, out, parents, fn, make):
-    """Run ``fn()`` (a :mod:`granular.lammps.runs` stage) and write ``make(result)``: a
-    failure keeps its last good state as the engine's does; LAMMPS runs do not checkpoint."""
-    result = guarded(scene, stage, out, parents, fn)
-    return datasets.write(make(result), out, stage, parameters(scene, stage), parents,
-                          title=f"{scene.name}: {stage} on LAMMPS", code=stage_code(stage))
+    """Run ``fn(workdir, key)`` (a :mod:`granular.lammps.runs` stage working in
+    ``<out>.lammps/``, which holds its checkpoints under the stage's dataset id ``key``) and
+    write ``make(result)``. The folder is removed once the output is written or the run has
+    failed for good (its last good state kept as the engine's is), and kept when the process
+    is killed, for the rerun to resume from."""
+    workdir = os.fspath(out) + ".lammps"
+    key = datasets.dataset_id(stage, parameters(scene, stage), parents, stage_code(stage))
+    try:
+        result = guarded(scene, stage, out, parents, lambda: fn(workdir, key))
+    except SimulationError:
+        shutil.rmtree(workdir, ignore_errors=True)
+        raise
+    did = datasets.write(make(result), out, stage, parameters(scene, stage), parents,
+                         title=f"{scene.name}: {stage} on LAMMPS", code=stage_code(stage))
+    shutil.rmtree(workdir, ignore_errors=True)
+    return did
 
 
 def run_settle(scene, out, initial=None, progress_every=5.0, launcher=None):
@@ -159,8 +171,9 @@ def run_settle(scene, out, initial=None, progress_every=5.0, launcher=None):
         from ..lammps import runs as lammps_runs
         return _on_lammps(
             scene, "settle", out, parents,
-            lambda: lammps_runs.settle(scene, _initial_state(scene, particles), progress_every,
-                                       threads(), launcher),
+            lambda workdir, key: lammps_runs.settle(scene, _initial_state(scene, particles),
+                                                    progress_every, threads(), launcher,
+                                                    workdir, key),
             lambda r: _lammps_written(datasets.settle_dataset(r[0]), r[1]))
     from ..engine import runs
     return _checkpointed(
@@ -182,8 +195,8 @@ def run_compact(scene, settled, out, progress_every=5.0, launcher=None):
         restart = datasets.restart_bytes(settled)
         return _on_lammps(
             scene, "compact", out, (pid,),
-            lambda: lammps_runs.compact(scene, state, progress_every, threads(), restart,
-                                        launcher),
+            lambda workdir, key: lammps_runs.compact(scene, state, progress_every, threads(),
+                                                     restart, launcher, workdir, key),
             lambda r: _lammps_written(datasets.compaction_dataset(r[0]), r[1]))
     from ..engine import runs
     return _checkpointed(

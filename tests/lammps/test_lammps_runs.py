@@ -5,6 +5,7 @@ that writes nothing when LAMMPS fails or the run goes unstable."""
 
 import numpy as np
 import pytest
+import yaml
 
 from granular.analysis import stress
 from granular.engine import runs as engine_runs
@@ -173,3 +174,46 @@ def test_a_rank_that_dies_stops_the_stage_with_its_exit_code(tmp_path):
     with pytest.raises(SimulationError, match=r"stopped with exit code 3 .*a rank died"):
         lammps_runs.launch({"mode": "settle"}, 2, str(tmp_path), "settle",
                            launcher="sh -c 'exit 3' --")
+
+
+def test_a_killed_lammps_settle_resumes_from_its_checkpoint(tmp_path):
+    """A settle killed (its process group, LAMMPS' ranks with it) after its first checkpoint
+    leaves ``settled.nc.lammps/`` with a restart file and the series; the rerun resumes there,
+    says so, removes the folder, and settles as an uninterrupted run does: the samples up to
+    the checkpoint are the killed run's, bit for bit, and those after it follow the whole
+    run's (LAMMPS goes on from its binary restart with the histories; its atoms re-sorted, the
+    sums go in another order, a rounding difference that the chaotic settling grows later)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(yaml.safe_dump({**SMALL, "engine": {"name": "lammps", "ranks": 1},
+                                     "checkpoint": {"interval": 0.2}}))
+    run = [sys.executable, "-m", "granular.cli", "run", str(scene)]
+    subprocess.run(run + ["--stage", "generate", "--out", str(tmp_path / "initial.nc"), "-q"],
+                   check=True)
+    settle = run + ["--stage", "settle", "--from", str(tmp_path / "initial.nc")]
+    ckpt = tmp_path / "killed.nc.lammps" / "ckpt.json"
+    proc = subprocess.Popen(settle + ["--out", str(tmp_path / "killed.nc")],
+                            start_new_session=True, stderr=subprocess.DEVNULL)
+    t0 = time.time()
+    while not ckpt.exists() and proc.poll() is None and time.time() - t0 < 120:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert ckpt.exists() and not (tmp_path / "killed.nc").exists()
+    log = tmp_path / "resume.log"
+    subprocess.run(settle + ["--out", str(tmp_path / "killed.nc"), "--log", str(log)],
+                   check=True, stderr=subprocess.DEVNULL)
+    assert "resuming from checkpoint at t = " in log.read_text()
+    assert not (tmp_path / "killed.nc.lammps").exists()
+    subprocess.run(settle + ["--out", str(tmp_path / "whole.nc"), "-q"], check=True)
+    a = datasets.open_dataset(tmp_path / "killed.nc", "settle")
+    b = datasets.open_dataset(tmp_path / "whole.nc", "settle")
+    assert a.attrs["dataset_id"] == b.attrs["dataset_id"]
+    k = int(round(0.2 / 0.01))                  # the first checkpoint's sample
+    ka, kb = a["kinetic_energy"].values, b["kinetic_energy"].values
+    np.testing.assert_array_equal(ka[:k + 1], kb[:k + 1])
+    np.testing.assert_allclose(ka[k + 1:k + 6], kb[k + 1:k + 6], rtol=1e-4)
