@@ -11,8 +11,10 @@ at 0 in each stage, as the engine's.
 A LAMMPS error, a rank that dies, an unstable run or one that does not settle raises the
 engine's own :class:`~granular.engine.status.SimulationError` types, with the last good state
 (the worker dumps one every ``checkpoint.interval``, or every second of simulated time) where
-there is one. LAMMPS' version, the deck as run and the rank count go into the dataset's
-attributes (:func:`attributes`).
+there is one. Given a ``workdir`` (the pipeline's ``<out>.lammps/``), the run works there and
+checkpoints every ``checkpoint.interval`` (a LAMMPS restart file and the series up to it), and
+a rerun with the same key resumes (:func:`run_folder`). LAMMPS' version, the deck as run and
+the rank count go into the dataset's attributes (:func:`attributes`).
 """
 
 import contextlib
