@@ -42,7 +42,7 @@ from throughput import run_case as granular_case  # noqa: E402
 
 MEAN = {"stiffness_tolerance": 0.1, "wall_stiffness_tolerance": 0.1}
 """Tolerances that give one atom type and one wall group: Hooke at one stiffness for the pairs
-and one for the walls (7.7 % off at the extreme radii), the deck the issue measured."""
+and one for the walls (7.7 % off at the extreme radii), as a hand-written deck has it."""
 
 
 def lammps_case(state, mu, steps, ranks, label, tolerances=None, warmup=WARMUP):
