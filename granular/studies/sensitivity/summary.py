@@ -46,6 +46,29 @@ def verdict(shift_, se):
     return "matters" if abs(shift_) >= MATTERS else "small"
 
 
+def paired_shifts(values, names, scenes, quantities):
+    """``(seeds, grids, shifts, errors)`` of runs ``values[(name, scene, seed)]`` (dicts of
+    quantities; NaN or absent where a run has none): ``grids[q]`` over (name, scene, seed),
+    and each name's :func:`shift` from the first name, ``shifts`` and ``errors`` over (name,
+    scene, quantity), NaN for the first."""
+    seeds = sorted({k[2] for k in values})
+    shape = (len(names), len(scenes), len(seeds))
+    grids = {q.name: np.full(shape, np.nan) for q in quantities}
+    for (v, scene, seed), got in values.items():
+        at = (names.index(v), scenes.index(scene), seeds.index(seed))
+        for q in quantities:
+            grids[q.name][at] = got.get(q.name, np.nan)
+    shifts = np.full((len(names), len(scenes), len(quantities)), np.nan)
+    errors = np.full_like(shifts, np.nan)
+    for a in range(1, len(names)):
+        for b in range(len(scenes)):
+            for c, q in enumerate(quantities):
+                g = grids[q.name]
+                ran = np.isfinite(g[a, b])
+                shifts[a, b, c], errors[a, b, c] = shift(g[a, b][ran], g[0, b][ran], g[0, b])
+    return seeds, grids, shifts, errors
+
+
 def sensitivity_dataset(values, variants, scenes, info):
     """The dataset over ``variant`` (``"baseline"`` first), ``scene``, ``seed`` and
     ``quantity``: ``values[(variant, scene, seed)]`` are a run's quantities (a dict, NaN or
@@ -54,22 +77,7 @@ def sensitivity_dataset(values, variants, scenes, info):
     ``threshold`` (J), settling ``energy`` and ``friction``. Adds ``shift`` and ``shift_se``
     (:func:`shift`)."""
     names = ["baseline"] + [v for v in variants if v != "baseline"]
-    seeds = sorted({k[2] for k in values})
-    shape = (len(names), len(scenes), len(seeds))
-    grids = {q.name: np.full(shape, np.nan) for q in ALL_QUANTITIES}
-    for (v, scene, seed), got in values.items():
-        at = (names.index(v), scenes.index(scene), seeds.index(seed))
-        for q in ALL_QUANTITIES:
-            grids[q.name][at] = got.get(q.name, np.nan)
-    shifts = np.full((len(names), len(scenes), len(ALL_QUANTITIES)), np.nan)
-    errors = np.full_like(shifts, np.nan)
-    for a in range(1, len(names)):
-        for b in range(len(scenes)):
-            for c, q in enumerate(ALL_QUANTITIES):
-                g = grids[q.name]
-                ran = np.isfinite(g[a, b])
-                shifts[a, b, c], errors[a, b, c] = shift(
-                    g[a, b][ran], g[0, b][ran], g[0, b])
+    seeds, grids, shifts, errors = paired_shifts(values, names, scenes, ALL_QUANTITIES)
     kinds = [variants.get(v, ("ensemble", "the scene's ensemble"))[0] for v in names]
     texts = [variants.get(v, ("ensemble", "the scene's ensemble"))[1] for v in names]
     def per(key, default=np.nan):
