@@ -12,9 +12,11 @@ engine's numba-free parts (its result and failure types, ``walls``); ``pipeline`
 processes. docs/lammps.md says how a scene maps onto LAMMPS and what departs.
 """
 
+from functools import lru_cache
 from importlib import metadata
 
 
+@lru_cache(maxsize=1)       # asked for every lammps scene's parameters while a run is planned
 def version():
     """The installed LAMMPS wheel's version (``pip install lammps``: its package metadata;
     LAMMPS is not loaded), or None without one."""

@@ -207,12 +207,21 @@ class Deck:
     setup: list          # commands up to (not including) the first run
     binning: Binning
     walls: tuple         # the labels of the walls the run has, in WALL_LABELS order
-    dump_atoms: str      # write_dump arguments after the file name (atoms)
-    dump_pairs: str      # write_dump arguments after the file name (pairs)
+    dumps: dict          # "atoms", "pairs" -> a write_dump command, its file as {path}
 
     @property
     def text(self):
         return "\n".join(self.setup) + "\n"
+
+    def dump(self, kind, path):
+        """The ``write_dump`` command of the ``kind`` ("atoms" or "pairs") the reader takes,
+        into ``path``."""
+        return write_dump(self.dumps[kind], path)
+
+
+def write_dump(template, path):
+    """A :attr:`Deck.dumps` template with its file ``path``."""
+    return template.replace("{path}", path)
 
 
 def data_file(state, binning, lower, upper):
@@ -318,7 +327,8 @@ def build(scene, state, dt, moving=None, datafile="state.data", restart=None, at
             "compute erot all erotate/sphere", "thermo_style custom step time ke c_erot",
             "thermo_modify lost error norm no flush yes", "thermo 0", *PAIR_COMPUTES]
     wall_cols = " ".join(f"v_{lb}_{c}" for lb in walls for c in range(1, 9))
-    atoms = ("custom " + " ".join(ATOM_COLUMNS) + f" {wall_cols} modify sort id "
-             "format float %.16g")
-    pairs = "local " + " ".join(PAIR_COLUMNS) + " modify format float %.16g"
-    return Deck(cmd, b, walls, atoms, pairs)
+    atoms = ("write_dump all custom {path} " + " ".join(ATOM_COLUMNS) + f" {wall_cols} modify "
+             "sort id format float %.16g")
+    pairs = ("write_dump all local {path} " + " ".join(PAIR_COLUMNS)
+             + " modify format float %.16g")
+    return Deck(cmd, b, walls, {"atoms": atoms, "pairs": pairs})

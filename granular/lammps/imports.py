@@ -124,11 +124,12 @@ def series(kind, atoms_pattern, pairs_pattern, walls, law=None, dt=None):
     return [state(kind, fa, fp, walls, law, dt) for fa, fp in zip(a, p)]
 
 
-def kinetic_energy(s):
-    """Kinetic energy (J) of a state: translation and rotation of solid spheres."""
+def kinetic_energy(s, rotation=True):
+    """Kinetic energy (J) of a state: translation and (with ``rotation``) rotation of solid
+    spheres."""
     v, w, m, r = s["velocity"], s["angular_velocity"], s["mass"], s["radius"]
-    return 0.5 * float(np.dot(m, (v * v).sum(axis=1)) +
-                       np.dot(0.4 * m * r * r, (w * w).sum(axis=1)))
+    spin = np.dot(0.4 * m * r * r, (w * w).sum(axis=1)) if rotation else 0.0
+    return 0.5 * float(np.dot(m, (v * v).sum(axis=1)) + spin)
 
 
 def compaction_rows(states):

@@ -82,11 +82,10 @@ def ranks_of(scene, threads=1):
 
 @dataclass
 class Run:
-    """A finished LAMMPS run: its folder's ``series`` (the worker's), ``deck`` text, ranks."""
+    """A finished LAMMPS run: its folder's ``series`` (the worker's) and ``deck`` text."""
     folder: str
     series: dict
     deck: str
-    ranks: int
     restart: bytes = None     # LAMMPS' restart file of the end of a settle
 
     def frame(self, name):
@@ -198,7 +197,7 @@ def _run(scene, state, dt, mode, max_steps, interval, ranks, progress_every, mov
         s = scene.settle
         job = {"mode": mode, "deck": d.setup, "dt": dt, "n": len(state["radius"]),
                "steps_per_sample": max(1, int(round(interval / dt))), "max_steps": max_steps,
-               "dump_atoms": d.dump_atoms, "dump_pairs": d.dump_pairs,
+               "dumps": d.dumps,
                "dump_every_sample": every_sample, "good_interval": good,
                "progress_every": progress_every,
                "checkpoint": workdir is not None and scene.checkpoint.interval is not None,
@@ -212,7 +211,7 @@ def _run(scene, state, dt, mode, max_steps, interval, ranks, progress_every, mov
                  "error %.2g between particles, %.2g against walls), dt = %.4g s", mode,
                  version(), ranks, b.n, b.groups, b.pair_error, b.wall_error, dt)
         series = launch(job, ranks, folder, mode, launcher)
-        run = Run(folder, series, d.text, ranks)
+        run = Run(folder, series, d.text)
         walls = _walls(state, moving)
         kt_law = law(scene)
 

@@ -24,6 +24,7 @@ import time as _time
 import numpy as np
 
 from ..model.scene import Settle
+from .deck import write_dump
 
 # isort: off
 from mpi4py import MPI          # before lammps: its wheel finds libmpi through mpi4py
@@ -36,10 +37,8 @@ class Stop(Exception):
 
 
 def _dump(lmp, job, folder, name):
-    for kind in ("atoms", "pairs"):
-        path = os.path.join(folder, f"{name.replace('*', kind)}")
-        lmp.command(f"write_dump all {job['dump_' + kind].split(' ', 1)[0]} {path} "
-                    f"{job['dump_' + kind].split(' ', 1)[1]}")
+    for kind, template in job["dumps"].items():
+        lmp.command(write_dump(template, os.path.join(folder, name.replace("*", kind))))
 
 
 def _runaway(lmp, comm, dt):

@@ -50,7 +50,7 @@ def run_import(kind, scene, atoms, pairs, out, dt=None):
     if len(states) == 1:
         s = states[0]
         ke = np.array([imports.kinetic_energy(s)])
-        trans = np.array([0.5 * float(np.dot(s["mass"], (s["velocity"] ** 2).sum(axis=1)))])
+        trans = np.array([imports.kinetic_energy(s, rotation=False)])
         result = SettleResult(s, np.array([s["time"]]), ke, trans,
                               {s["time"]: (s["time"], s["position"])}, dt or 0.0)
         ds = datasets.settle_dataset(result).assign_attrs(attrs)

@@ -169,9 +169,8 @@ def lammps_run(tmp_path_factory):
         lmp.command("run 4000")
         virial = np.array([lmp.extract_compute("virial", 0, 1)[k] for k in range(6)])
         volume = lmp.get_thermo("vol")
-        for kind, args in (("atoms", d.dump_atoms), ("pairs", d.dump_pairs)):
-            style, rest = args.split(" ", 1)
-            lmp.command(f"write_dump all {style} {kind}.dump {rest}")
+        for kind in ("atoms", "pairs"):
+            lmp.command(d.dump(kind, f"{kind}.dump"))
     finally:
         lmp.close()
         os.chdir(cwd)

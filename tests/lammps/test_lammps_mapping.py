@@ -51,9 +51,8 @@ def lammps_state(sc, state, dt, tmp):
         for c in d.setup:
             lmp.command(c)
         lmp.command("run 0")
-        for kind, args in (("a", d.dump_atoms), ("p", d.dump_pairs)):
-            style, rest = args.split(" ", 1)
-            lmp.command(f"write_dump all {style} {tmp}/{kind}.dump {rest}")
+        for kind in ("atoms", "pairs"):
+            lmp.command(d.dump(kind, f"{tmp}/{kind[0]}.dump"))
     finally:
         lmp.close()
     a, p = dumps.frames(f"{tmp}/a.dump")[0], dumps.frames(f"{tmp}/p.dump")[0]
