@@ -10,4 +10,6 @@ imports only :mod:`granular.model` (never the engine, numba, io or plots).
   names, SI units and display (pure data)
 - :mod:`granular.analysis.tables`    the paper's comparison table over ensembles
 - :mod:`granular.analysis.janssen`   Janssen's saturation of the bottom weight and its fit
+- :mod:`granular.analysis.structure`  a packing's structure: coordination, Steinhardt's Q6,
+  crystal-like particles, the lateral walls' density profiles
 """
