@@ -11,7 +11,8 @@ are "x","y","z", ``wall`` is labelled ``x_min x_max y_min y_max z_min z_max``. A
 The datasets: a state (:func:`state_dataset`, read back by :func:`state_from_dataset`),
 ``settled.nc`` (:func:`settle_dataset`), ``compaction.nc`` (:func:`compaction_dataset`), a
 trajectory (:func:`trajectory_dataset`), ``spheres.nc`` (:func:`spheres_dataset`),
-``field.nc`` (:func:`field_dataset`), a sweep's ``summary.nc``
+``field.nc`` (:func:`field_dataset`), a packing's ``structure.nc``
+(:func:`structure_dataset`), a sweep's ``summary.nc``
 (:func:`sweep_summary_dataset`), ``paper_reference.nc`` (:func:`paper_reference_dataset`) and
 the table's ``stress_ensemble.nc`` (:func:`ensemble_dataset`).
 
@@ -300,6 +301,37 @@ def spheres_dataset(axes, index, centres, radius, measured, lower, upper):
         "lattice_index": index, "box_lower": lower, "box_upper": upper,
         "lattice_x": axes[0], "lattice_y": axes[1], "lattice_z": axes[2]})
     return xr.Dataset(data, coords={"i": AXES, "j": AXES, "axis": AXES})
+
+
+STRUCTURE_SCALARS = ("q6_global", "q6_interior", "q6_mean", "crystal_fraction",
+                     "crystal_fraction_interior", "z_pairs", "z_walls", "z_mechanical",
+                     "rattler_fraction", "neighbours_mean")
+"""The scalars (1) of a packing's structure (:func:`granular.analysis.structure.measure`)."""
+
+STRUCTURE_WALLS = ("first_peak", "second_peak", "layering", "coverage")
+"""The layering scalars (1) of each lateral wall."""
+
+
+def structure_dataset(measured):
+    """``structure.nc``: the structure of one packing, ``measured`` by
+    :func:`granular.analysis.structure.measure` (per particle: q6, neighbour and crystal-bond
+    counts, crystal-like and interior flags, contacts; the global scalars; the lateral walls'
+    density profiles and layering scalars), with its ``settings`` (neighbour rule, cutoff in
+    m, thresholds) as global attributes ``structure_<setting>``."""
+    data = variables("structure", {
+        **{k: measured[k] for k in ("q6", "neighbour_count", "crystal_bonds",
+                                    "pair_contacts", "wall_contacts")},
+        **{k: measured[k].astype(np.int8) for k in ("crystal_like", "interior")},
+        **{k: measured[k] for k in STRUCTURE_SCALARS},
+        "neighbour_cutoff": measured["cutoff"], "mean_diameter": measured["mean_diameter"],
+        "density_profile": measured["profile"],
+        **{k: measured[k] for k in STRUCTURE_WALLS}})
+    coords = variables("structure", {
+        "lateral_wall": np.array(measured["walls_measured"], dtype=object),
+        "wall_distance": measured["wall_distance"]})
+    ds = xr.Dataset(data, coords=coords)
+    ds.attrs.update({f"structure_{k}": v for k, v in measured["settings"].items()})
+    return ds
 
 
 def field_dataset(field):

@@ -11,7 +11,7 @@ datasets has no bare key, only one ``section:name`` key per meaning; a writer na
 section (``dataset="field"``) and :func:`entry` looks up ``section:name`` first, then
 ``name``. The sections are ``state``, ``settle``, ``compaction``, ``trajectory``,
 ``spheres``, ``field``, ``sweep``, ``paper``, ``ensemble``, ``sensitivity``, ``analytic``,
-``stability``, ``janssen`` and ``engines``. The dims are
+``stability``, ``janssen``, ``engines`` and ``structure``. The dims are
 those of the first dataset that has the variable; a dataset that stacks it along another
 dimension (trajectory frames over ``time``, study rows over ``run``) passes its own dims.
 """
@@ -278,6 +278,54 @@ VARIABLES = {
                         "seeds, in standard deviations of its ensemble"),
     "difference_se": Entry(("engine", "scene", "quantity"), "1",
                            "standard error of the difference"),
+
+    # -- structure: a settled packing's structure (structure.nc beside settled.nc,
+    #    granular.analysis.structure) and the structure study over the table's ensembles
+    #    (its scalars stacked over scene and seed)
+    "q6": Entry(("particle",), "1", "Steinhardt bond-orientational order q6 of the particle"),
+    "neighbour_count": Entry(("particle",), "1", "neighbours of the particle (bonds of q6)"),
+    "crystal_bonds": Entry(("particle",), "1",
+                           "bonds of the particle with normalised q6 dot product above the "
+                           "threshold"),
+    "crystal_like": Entry(("particle",), "1", "1 where the particle is crystal-like"),
+    "pair_contacts": Entry(("particle",), "1", "overlapping particle neighbours"),
+    "wall_contacts": Entry(("particle",), "1", "walls the particle overlaps"),
+    "interior": Entry(("particle",), "1",
+                      "1 where the particle is two mean diameters or more from every wall, "
+                      "the floor and the top"),
+    "q6_global": Entry((), "1", "global Q6 over every bond (Steinhardt)"),
+    "q6_interior": Entry((), "1", "global Q6 over the bonds of the interior particles"),
+    "q6_mean": Entry((), "1", "mean of the particles' q6"),
+    "crystal_fraction": Entry((), "1", "fraction of crystal-like particles"),
+    "crystal_fraction_interior": Entry((), "1",
+                                       "fraction of crystal-like particles in the interior"),
+    "z_pairs": Entry((), "1", "coordination number: particle contacts per particle"),
+    "z_walls": Entry((), "1", "coordination number with the wall contacts counted"),
+    "z_mechanical": Entry((), "1", "coordination number of the non-rattlers, walls counted"),
+    "rattler_fraction": Entry((), "1", "fraction of rattlers"),
+    "neighbours_mean": Entry((), "1", "mean neighbours per particle (bonds of q6)"),
+    "neighbour_cutoff": Entry((), "m", "neighbour distance of q6 (NaN: the contacts)"),
+    "mean_diameter": Entry((), "m", "mean particle diameter"),
+    "lateral_wall": Entry(("lateral_wall",), "", "lateral wall of the profile"),
+    "wall_distance": Entry(("wall_distance",), "m", "distance of a centre from the wall"),
+    "density_profile": Entry(("lateral_wall", "wall_distance"), "1",
+                             "number density of centres over the packing's mean"),
+    "first_peak": Entry(("lateral_wall",), "1", "contact layer's peak of the density profile"),
+    "second_peak": Entry(("lateral_wall",), "1",
+                         "second layer's peak of the density profile"),
+    "layering": Entry(("lateral_wall",), "1",
+                      "second peak minus the profile's least value before it"),
+    "coverage": Entry(("lateral_wall",), "1",
+                      "area of the wall covered by the discs of the particles touching it"),
+    "structure:scene": Entry(("scene",), "", "scene of the ensemble"),
+    "structure:seed": Entry(("seed",), "1", "generator seed of the member"),
+    "structure:eq1_xx": Entry(("scene", "seed"), "Pa", "sigma_11 of Eq. 1 at the table's time"),
+    "structure:eq1_yy": Entry(("scene", "seed"), "Pa", "sigma_22 of Eq. 1 at the table's time"),
+    "structure:eq1_zz": Entry(("scene", "seed"), "Pa", "sigma_33 of Eq. 1 at the table's time"),
+    "structure:solid_fraction": Entry(("scene", "seed"), "1", "solid fraction of the packing"),
+    "structure:mode": Entry(("scene", "seed"), "1",
+                            "mode of the member's sigma_11 (0 the less compressive, 1 the "
+                            "more) by the best split in two"),
 
     # -- janssen: studies/janssen/mu*.nc (the columns) and studies/janssen.nc (with the fits)
     "janssen:wall_friction": Entry(("column",), "1", "friction coefficient of the lateral walls"),

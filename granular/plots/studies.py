@@ -1,8 +1,9 @@
 """Figures of the numerical studies: error against run time of the two integrators, the
-sensitivity of the paper's table to the inputs the paper leaves open, and the paper's scenes
-on both engines.
+sensitivity of the paper's table to the inputs the paper leaves open, the paper's scenes
+on both engines, and the stresses of the table's packings against their structure.
 
-Units: run times s, errors relative (1), shifts in standard deviations of an ensemble (1).
+Units: run times s, errors relative (1), shifts in standard deviations of an ensemble (1),
+stresses Pa, order parameters and fractions 1, wall distances in mean diameters (1).
 Every number drawn comes from the study's dataset
 (:func:`granular.studies.error_vs_runtime.summary.summarise`,
 :func:`granular.studies.sensitivity.summary.sensitivity_dataset`), its settings included
@@ -324,3 +325,50 @@ def engines(ds, out):
             F._save(fig, out, F._sources(ds))
         finally:
             plt.close(fig)
+
+
+STRUCTURE_MEASURES = (("q6_global", "global $Q_6$"), ("crystal_fraction", "crystal-like fraction"),
+                      ("coverage", "wall contact-layer coverage"))
+"""The structure figure's abscissae (variable, label): the wall's averaged over the walls."""
+
+
+def structure(ds, out):
+    """The structure study (its ``structure.nc``): per scene (rows) σ11 (filled) and σ22
+    (open) of every member against its global Q6, crystal-like fraction and wall-layer coverage
+    (averaged over the four lateral walls), the more compressive σ11 mode in the second colour;
+    last column the lateral walls' mean density profile n(h)/n̄ of each mode against h in mean
+    diameters. Writes the PNG ``out``."""
+    F._require(ds, ("eq1_xx", "eq1_yy", "mode", "density_profile", "mean_diameter")
+               + tuple(m for m, _ in STRUCTURE_MEASURES), "structure figure")
+    scenes = list(ds["scene"].values.astype(str))
+    with F._figure("structure") as fig:
+        axes = fig.subplots(len(scenes), len(STRUCTURE_MEASURES) + 1, squeeze=False)
+        for r, scene in enumerate(scenes):
+            one = ds.sel(scene=scene)
+            mode = one["mode"].values
+            for c, (name, label) in enumerate(STRUCTURE_MEASURES):
+                v = one[name]
+                x = (v.mean("lateral_wall") if "lateral_wall" in v.dims else v).values
+                ax = axes[r, c]
+                for m, colour in ((0, F.COLORS[0]), (1, F.COLORS[1])):
+                    sel = mode == m
+                    ax.plot(x[sel], one["eq1_xx"].values[sel], "o", color=colour, ms=3.5)
+                    ax.plot(x[sel], one["eq1_yy"].values[sel], "s", mfc="none", color=colour,
+                            ms=3.5)
+                ax.set_xlabel(label)
+                if c == 0:
+                    ax.set_ylabel(f"{scene}\nstress (Pa)")
+            ax = axes[r, -1]
+            h = ds["wall_distance"].values / float(one["mean_diameter"].mean())
+            for m, colour in ((0, F.COLORS[0]), (1, F.COLORS[1])):
+                sel = mode == m
+                if sel.any():
+                    p = one["density_profile"].values[sel].mean(axis=(0, 1))
+                    ax.plot(h, p, "-", color=colour, lw=0.8, label=f"σ11 mode {m}")
+            ax.set_xlabel("h (mean diameters)")
+            ax.set_ylabel(r"$n(h)/\bar n$")
+            ax.legend(loc="upper right", fontsize=6)
+        axes[0, 0].legend(handles=[Line2D([], [], ls="", marker="o", color="0.3", label="σ11"),
+                                   Line2D([], [], ls="", marker="s", mfc="none", color="0.3",
+                                          label="σ22")], loc="best", fontsize=6)
+        F._save(fig, out, F._sources(ds))

@@ -47,6 +47,7 @@ FIGSIZE = {
     "solid_fraction_vs_mu": (3.5, 2.6),
     "stress_ensemble": (7.2, 5.6),
     "janssen": (7.0, 2.9),
+    "structure": (7.2, 3.8),
 }
 """Figure sizes (width, height) in inches, by function (or sweep file) name."""
 

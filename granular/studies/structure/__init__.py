@@ -1,0 +1,12 @@
+"""The structure of the table's packings (issue 33, point 1): per member of the table's
+ensembles the coordination, Steinhardt's Q6, the crystal-like fraction and the layering at
+the lateral walls (:mod:`granular.analysis.structure`), beside the member's Eq. 1 stresses
+at the table's time; whether a scene's sigma_11 splits into two modes and which structural
+number separates them.
+
+Units: stresses Pa (compression negative); the structure's numbers 1; distances m.
+
+Modules: :mod:`.summary` (the dataset and the statistics of the modes), :mod:`.report` (the
+Markdown), :mod:`.stages` (the file-to-file steps: one packing's ``structure.nc``, and the
+study over a list of members); the figure is :func:`granular.plots.studies.structure`.
+"""

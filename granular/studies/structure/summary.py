@@ -1,0 +1,140 @@
+"""The structure study's dataset: each member's structure (the scalars of
+:func:`granular.analysis.structure.measure`, the lateral walls' layering and density
+profiles) and its Eq. 1 stresses at the table's time, over ``scene`` and ``seed``; and the
+statistics that say whether a scene's sigma_11 has two modes and what separates them.
+
+Units: stresses Pa (compression negative), distances m, everything else 1.
+"""
+
+import numpy as np
+import xarray as xr
+
+from ...io.datasets import STRUCTURE_SCALARS, STRUCTURE_WALLS
+from ...io.variables import variable, variables
+
+STRESSES = ("eq1_xx", "eq1_yy", "eq1_zz")
+"""The table's stresses (Pa) beside each member's structure."""
+
+MEASURES = ("q6_global", "q6_interior", "crystal_fraction", "crystal_fraction_interior",
+            "z_pairs", "z_walls", "coverage", "second_peak", "solid_fraction")
+"""What the report and the figure set against the stresses (the wall scalars averaged over
+the four lateral walls)."""
+
+
+def split(values):
+    """The best split of ``values`` in two (least within-group sum of squares, each group at
+    least one value): ``(mode, gap)`` with ``mode`` 0 for the less compressive (higher) group
+    and 1 for the other (NaN where a value is NaN), and ``gap`` the distance between the
+    groups' nearest values over the pooled within-group standard deviation (ddof 1 per group;
+    inf where both groups are single values; NaN below three values)."""
+    v = np.asarray(values, float)
+    ok = np.flatnonzero(np.isfinite(v))
+    mode = np.full(len(v), np.nan)
+    if len(ok) < 3:
+        return mode, np.nan
+    order = ok[np.argsort(v[ok])]
+    s = v[order]
+    cost = [((s[:k] - s[:k].mean()) ** 2).sum() + ((s[k:] - s[k:].mean()) ** 2).sum()
+            for k in range(1, len(s))]
+    k = 1 + int(np.argmin(cost))
+    mode[order[:k]] = 1
+    mode[order[k:]] = 0
+    dof = len(s) - 2
+    pooled = np.sqrt(min(cost) / dof) if dof > 0 else 0.0
+    gap = (s[k] - s[k - 1]) / pooled if pooled > 0 else np.inf
+    return mode, float(gap)
+
+
+def gap_p_value(gap, n, draws=20000, seed=0):
+    """The chance (1) that ``n`` values drawn from one Gaussian give a :func:`split` gap of at
+    least ``gap`` (Monte Carlo over ``draws`` samples from generator ``seed``; the gap is
+    scale-free, so the standard normal serves); NaN where the gap is NaN."""
+    if not np.isfinite(gap) or n < 3:
+        return np.nan
+    rng = np.random.default_rng(seed)
+    gaps = np.array([split(rng.standard_normal(n))[1] for _ in range(draws)])
+    return float((gaps >= gap).mean())
+
+
+def disjoint(values, mode):
+    """Whether the ranges of ``values`` in the two modes of :func:`split` do not overlap."""
+    v, m = np.asarray(values, float), np.asarray(mode, float)
+    a, b = v[(m == 0) & np.isfinite(v)], v[(m == 1) & np.isfinite(v)]
+    return bool(len(a) and len(b) and (a.max() < b.min() or b.max() < a.min()))
+
+
+def separation(values, mode):
+    """``(mean of mode 0, mean of mode 1, difference over the pooled standard deviation)`` of
+    ``values`` between the two modes of :func:`split` (NaN where a mode has no value, or
+    the pooled deviation is zero or undefined)."""
+    v, m = np.asarray(values, float), np.asarray(mode, float)
+    a, b = v[(m == 0) & np.isfinite(v)], v[(m == 1) & np.isfinite(v)]
+    if not len(a) or not len(b):
+        return np.nan, np.nan, np.nan
+    dof = len(a) + len(b) - 2
+    ss = ((a - a.mean()) ** 2).sum() + ((b - b.mean()) ** 2).sum()
+    pooled = np.sqrt(ss / dof) if dof > 0 else np.nan
+    d = (b.mean() - a.mean()) / pooled if pooled and np.isfinite(pooled) else np.nan
+    return float(a.mean()), float(b.mean()), float(d)
+
+
+def correlation(x, y):
+    """Pearson's r (1) of the finite pairs of ``x`` and ``y``; NaN below three or with no
+    spread."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    ok = np.isfinite(x) & np.isfinite(y)
+    if ok.sum() < 3 or x[ok].std() == 0 or y[ok].std() == 0:
+        return np.nan
+    return float(np.corrcoef(x[ok], y[ok])[0, 1])
+
+
+def study_dataset(members, scenes):
+    """The dataset over ``scene``, ``seed``, ``lateral_wall`` and ``wall_distance``:
+    ``members[(scene, seed)]`` is ``(measured, stresses)``, ``measured`` a packing's
+    :func:`granular.analysis.structure.measure` (the same profile bins for every member) and
+    ``stresses`` its table quantities (at least :data:`STRESSES` and ``solid_fraction``).
+    The wall scalars (``coverage``, ``second_peak`` ...) are kept per ``lateral_wall``; adds
+    ``mode``, each scene's :func:`split` of sigma_11, and the measurement's settings as
+    attributes ``structure_<setting>``."""
+    seeds = sorted({s for _, s in members})
+    first = next(iter(members.values()))[0]
+    walls = list(first["walls_measured"])
+    h = first["wall_distance"]
+    shape = (len(scenes), len(seeds))
+    grid = {k: np.full(shape, np.nan) for k in STRUCTURE_SCALARS + STRESSES
+            + ("solid_fraction", "neighbour_cutoff", "mean_diameter")}
+    wall = {k: np.full(shape + (len(walls),), np.nan) for k in STRUCTURE_WALLS}
+    profile = np.full(shape + (len(walls), len(h)), np.nan)
+    for (scene, seed), (m, q) in members.items():
+        a, b = scenes.index(scene), seeds.index(seed)
+        for k in STRUCTURE_SCALARS:
+            grid[k][a, b] = m[k]
+        grid["neighbour_cutoff"][a, b] = m["cutoff"]
+        grid["mean_diameter"][a, b] = m["mean_diameter"]
+        for k in STRESSES + ("solid_fraction",):
+            grid[k][a, b] = q[k]
+        for k in STRUCTURE_WALLS:
+            wall[k][a, b] = m[k]
+        profile[a, b] = m["profile"]
+    mode = np.stack([split(grid["eq1_xx"][a])[0] for a in range(len(scenes))])
+    dims = ("scene", "seed")
+    data = {k: variable(k, v, dims=dims, dataset="structure") for k, v in grid.items()}
+    data.update({k: variable(k, v, dims=dims + ("lateral_wall",), dataset="structure")
+                 for k, v in wall.items()})
+    data["density_profile"] = variable("density_profile", profile,
+                                       dims=dims + ("lateral_wall", "wall_distance"),
+                                       dataset="structure")
+    data["mode"] = variable("mode", mode, dataset="structure")
+    ds = xr.Dataset(data, coords=variables("structure", {
+        "scene": np.array(scenes, dtype=object), "seed": np.array(seeds),
+        "lateral_wall": np.array(walls, dtype=object), "wall_distance": h}))
+    ds.attrs.update({f"structure_{k}": v for k, v in first["settings"].items()
+                     if k != "cutoff"})
+    return ds
+
+
+def measure_values(ds, scene, name):
+    """The values over ``seed`` of ``name`` (a variable of the dataset, the wall scalars
+    averaged over the lateral walls) for ``scene``."""
+    v = ds[name].sel(scene=scene)
+    return (v.mean("lateral_wall") if "lateral_wall" in v.dims else v).values
