@@ -18,7 +18,8 @@ force T, weight W, centre of mass z_bar, height H, footprint A) it gives
 because wall contact points lie on the wall planes (:mod:`granular.engine.contact`).
 
 Eq. 2: ``sigma_ii = -(mean reaction of the two walls normal to i)/A_i``, A_i the current face
-area; with one of the two walls absent, the one present.
+area; with one of the two walls absent, the one present. Where along the height the lateral
+walls are loaded: :func:`lateral_wall_pressure`.
 """
 
 import numpy as np
@@ -122,3 +123,25 @@ def particle_force_sum(state, walls=False):
     np.add.at(out, first[keep], mag[keep])
     np.add.at(out, second[pair], mag[pair])
     return out
+
+
+def lateral_wall_pressure(state, edges):
+    """The normal pressure (Pa, compression positive) of the particles on the four lateral
+    walls by height: for each band [edges[k], edges[k+1]) of contact-point height z (m), the
+    normal force of the wall contact rows there over the band's area on all the lateral walls
+    present (their widths from :func:`box_bounds`). Shape (len(edges) - 1,). The bands
+    together give the mean of Eq. 2's lateral reactions over the packing's height."""
+    lower, upper = box_bounds(state)
+    second = np.asarray(state["contact_second"], np.int64)
+    force = np.asarray(state["contact_force"], float).reshape(-1, 3)
+    z = np.asarray(state["contact_point"], float).reshape(-1, 3)[:, 2]
+    edges = np.asarray(edges, float)
+    total, width = np.zeros(len(edges) - 1), 0.0
+    for label in WALL_LABELS[:4]:
+        if label not in state["wall_labels"]:
+            continue
+        axis = _AXIS[label[0]]
+        rows = second == -1 - WALL_LABELS.index(label)
+        total += np.histogram(z[rows], edges, weights=np.abs(force[rows, axis]))[0]
+        width += float(upper[1 - axis] - lower[1 - axis])
+    return total / (width * np.diff(edges))

@@ -323,6 +323,10 @@ VARIABLES = {
     "structure:eq1_yy": Entry(("scene", "seed"), "Pa", "sigma_22 of Eq. 1 at the table's time"),
     "structure:eq1_zz": Entry(("scene", "seed"), "Pa", "sigma_33 of Eq. 1 at the table's time"),
     "structure:solid_fraction": Entry(("scene", "seed"), "1", "solid fraction of the packing"),
+    "lateral_pressure": Entry(("scene", "seed", "height_band"), "Pa",
+                              "normal pressure on the lateral walls at the table's time, by "
+                              "height of the contact points"),
+    "height_band": Entry(("height_band",), "m", "lower edge of the band of contact heights"),
     "structure:mode": Entry(("scene", "seed"), "1",
                             "mode of the member's sigma_11 (0 the less compressive, 1 the "
                             "more) by the best split in two"),

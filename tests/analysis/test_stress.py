@@ -191,3 +191,23 @@ def test_vertical_balance_of_known_forces():
     err, lat = stress.vertical_balance(wf, 100.0)
     assert lat == pytest.approx(0.14)
     assert err == pytest.approx(abs(90 - 5 + 14 - 100) / 100)
+
+
+def test_lateral_wall_pressure_by_height():
+    """Two wall rows in a 2 x 1 m box: 10 N on x_min at z = 0.1, 4 N on y_max at z = 0.7 (and
+    a floor row that does not count); the lateral walls' perimeter is 6 m, so the bands of
+    0.5 m carry 10/3 and 4/3 Pa."""
+    state = {
+        "position": np.array([[0.1, 0.5, 0.1], [1.0, 0.9, 0.7]]),
+        "radius": np.array([0.1, 0.1]),
+        "wall_labels": ["x_min", "x_max", "y_min", "y_max", "z_min"],
+        "wall_position": np.array([0.0, 2.0, 0.0, 1.0, 0.0]),
+        "contact_first": np.array([0, 1, 0]),
+        "contact_second": np.array([-1 - WALL_LABELS.index("x_min"),
+                                    -1 - WALL_LABELS.index("y_max"),
+                                    -1 - WALL_LABELS.index("z_min")]),
+        "contact_force": np.array([[10.0, 0, 0], [0, -4.0, 0], [0, 0, 7.0]]),
+        "contact_point": np.array([[0.0, 0.5, 0.1], [1.0, 1.0, 0.7], [0.1, 0.5, 0.0]]),
+    }
+    np.testing.assert_allclose(stress.lateral_wall_pressure(state, [0.0, 0.5, 1.0]),
+                               [10 / 6 / 0.5, 4 / 6 / 0.5])

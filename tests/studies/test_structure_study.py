@@ -58,7 +58,8 @@ def test_study_dataset_report_and_figure(tmp_path):
                                   bin_width=0.05, depth=3.0)
             q = {"eq1_xx": -1630.0 - seed if more else -1550.0 + seed,
                  "eq1_yy": -1600.0, "eq1_zz": -1600.0 + seed,
-                 "solid_fraction": 0.6 + 0.01 * more}
+                 "solid_fraction": 0.6 + 0.01 * more,
+                 "lateral_pressure": np.arange(6.0) + 100 * more}
             members[(scene, seed)] = (m, q)
     ds = summary.study_dataset(members, ["paper_mu0", "paper_mu0.3"])
     datasets.write(ds, tmp_path / "s.nc", "study-structure", {})
@@ -68,6 +69,7 @@ def test_study_dataset_report_and_figure(tmp_path):
                                   [0, 0, 0, 1, 1, 1])
     md = report.markdown(ds)
     assert "| solid fraction | 0.600 | 0.610 |" in md and "seeds 4, 5, 6 the more" in md
+    assert "| wall pressure, z 0.2-0.4 m (Pa) | 1.0 | 101.0 |" in md
     figure(ds, tmp_path / "s.png")
     assert (tmp_path / "s.png").stat().st_size > 0
 

@@ -56,14 +56,20 @@ def _modes(ds, scene):
     lines += ["", "Between the two modes of σ11 (mode 0 the less compressive): each measure's "
               "mean per mode, their difference in pooled standard deviations (d), whether "
               "the modes' ranges are disjoint, and Pearson's r of σ11 and of σ22 with the "
-              "measure over the members.", "",
+              "measure over the members. The lateral walls' pressure by height of the contact "
+              "points is that of the table's state (compression positive).", "",
               "| measure | mode 0 | mode 1 | d | disjoint | r with σ11 | r with σ22 |",
               "| --- | --- | --- | --- | --- | --- | --- |"]
     sxx, syy = measure_values(ds, scene, "eq1_xx"), measure_values(ds, scene, "eq1_yy")
-    for name in ("eq1_yy", "eq1_zz") + MEASURES:
-        v = measure_values(ds, scene, name)
+    rows = [(LABELS[n], n, None) for n in ("eq1_yy", "eq1_zz") + MEASURES]
+    edges = list(ds["height_band"].values) + [S.BANDS[-1]]
+    rows += [(f"wall pressure, z {lo:g}-{hi:g} m (Pa)", "lateral_pressure", k)
+             for k, (lo, hi) in enumerate(zip(edges[:-1], edges[1:]))]
+    for label, name, band in rows:
+        v = measure_values(ds, scene, name, band)
         a, b, d = S.separation(v, mode)
-        lines.append(f"| {LABELS[name]} | {_f(a, name)} | {_f(b, name)} | {d:+.1f} | "
+        shown = "eq1_xx" if band is not None else name
+        lines.append(f"| {label} | {_f(a, shown)} | {_f(b, shown)} | {d:+.1f} | "
                      f"{'yes' if S.disjoint(v, mode) else 'no'} | {S.correlation(v, sxx):+.2f} | "
                      f"{S.correlation(v, syy):+.2f} |")
     return lines

@@ -7,13 +7,13 @@ Neither is a registry stage yet: their provenance is the code of the functions n
 
 import numpy as np
 
-from ...analysis import structure, tables
+from ...analysis import stress, structure, tables
 from ...io import datasets
 from ...io.provenance import code
 from ...plots.studies import structure as figure
 from ...plots.style import drawn_by
 from .report import markdown
-from .summary import study_dataset
+from .summary import BANDS, study_dataset
 
 MEMBER_CODE = ("granular.studies.structure.stages:measure_file",)
 """Entry points of a packing's structure."""
@@ -57,9 +57,10 @@ def run_structure(members, out_nc, out_md, out_png, at=1.0, **options):
     ``structure.png``. ``members``: ``(scene, seed, state file, compaction file)`` of every
     member, the state file the one measured (its settled.nc), the compaction's Eq. 1
     stresses taken at ``at`` s as the table takes them
-    (:func:`granular.analysis.tables.quantities`). Every member's profiles use the bins of the
-    first member's radii. ``options`` as :func:`granular.analysis.structure.measure` takes.
-    Returns the dataset as written."""
+    (:func:`granular.analysis.tables.quantities`) and the lateral walls' pressure by height
+    from its final state (:func:`granular.analysis.stress.lateral_wall_pressure`). Every
+    member's profiles use the bins of the first member's radii. ``options`` as
+    :func:`granular.analysis.structure.measure` takes. Returns the dataset as written."""
     values, parents, scenes, bins = {}, [], [], {}
     for scene, seed, state_path, compaction in members:
         if not bins:
@@ -68,7 +69,10 @@ def run_structure(members, out_nc, out_md, out_png, at=1.0, **options):
         measured, did = measure_state(state_path, **bins, **options)
         ds = datasets.open_dataset(compaction, "compact")
         parents += [did, ds.attrs["dataset_id"]]
-        values[(scene, int(seed))] = (measured, tables.quantities(ds, at))
+        quantities = tables.quantities(ds, at)
+        quantities["lateral_pressure"] = stress.lateral_wall_pressure(
+            datasets.state_from_dataset(ds), BANDS)
+        values[(scene, int(seed))] = (measured, quantities)
         scenes += [scene] if scene not in scenes else []
     ds = study_dataset(values, scenes)
     datasets.write(ds, out_nc, "study-structure",

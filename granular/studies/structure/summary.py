@@ -15,6 +15,9 @@ from ...io.variables import variable, variables
 STRESSES = ("eq1_xx", "eq1_yy", "eq1_zz")
 """The table's stresses (Pa) beside each member's structure."""
 
+BANDS = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
+"""Edges (m) of the bands of contact height of the lateral walls' pressure."""
+
 MEASURES = ("q6_global", "q6_interior", "crystal_fraction", "crystal_fraction_interior",
             "z_pairs", "z_walls", "coverage", "second_peak", "solid_fraction")
 """What the report and the figure set against the stresses (the wall scalars averaged over
@@ -92,7 +95,9 @@ def study_dataset(members, scenes):
     """The dataset over ``scene``, ``seed``, ``lateral_wall`` and ``wall_distance``:
     ``members[(scene, seed)]`` is ``(measured, stresses)``, ``measured`` a packing's
     :func:`granular.analysis.structure.measure` (the same profile bins for every member) and
-    ``stresses`` its table quantities (at least :data:`STRESSES` and ``solid_fraction``).
+    ``stresses`` its table quantities (at least :data:`STRESSES` and ``solid_fraction``) and
+    ``lateral_pressure``, the lateral walls' pressure in the :data:`BANDS` (Pa,
+    :func:`granular.analysis.stress.lateral_wall_pressure`).
     The wall scalars (``coverage``, ``second_peak`` ...) are kept per ``lateral_wall``; adds
     ``mode``, each scene's :func:`split` of sigma_11, and the measurement's settings as
     attributes ``structure_<setting>``."""
@@ -105,6 +110,7 @@ def study_dataset(members, scenes):
             + ("solid_fraction", "neighbour_cutoff", "mean_diameter")}
     wall = {k: np.full(shape + (len(walls),), np.nan) for k in STRUCTURE_WALLS}
     profile = np.full(shape + (len(walls), len(h)), np.nan)
+    pressure = np.full(shape + (len(BANDS) - 1,), np.nan)
     for (scene, seed), (m, q) in members.items():
         a, b = scenes.index(scene), seeds.index(seed)
         for k in STRUCTURE_SCALARS:
@@ -116,6 +122,7 @@ def study_dataset(members, scenes):
         for k in STRUCTURE_WALLS:
             wall[k][a, b] = m[k]
         profile[a, b] = m["profile"]
+        pressure[a, b] = q["lateral_pressure"]
     mode = np.stack([split(grid["eq1_xx"][a])[0] for a in range(len(scenes))])
     dims = ("scene", "seed")
     data = {k: variable(k, v, dims=dims, dataset="structure") for k, v in grid.items()}
@@ -125,16 +132,20 @@ def study_dataset(members, scenes):
                                        dims=dims + ("lateral_wall", "wall_distance"),
                                        dataset="structure")
     data["mode"] = variable("mode", mode, dataset="structure")
+    data["lateral_pressure"] = variable("lateral_pressure", pressure, dataset="structure")
     ds = xr.Dataset(data, coords=variables("structure", {
         "scene": np.array(scenes, dtype=object), "seed": np.array(seeds),
-        "lateral_wall": np.array(walls, dtype=object), "wall_distance": h}))
+        "lateral_wall": np.array(walls, dtype=object), "wall_distance": h,
+        "height_band": np.array(BANDS[:-1])}))
     ds.attrs.update({f"structure_{k}": v for k, v in first["settings"].items()
                      if k != "cutoff"})
     return ds
 
 
-def measure_values(ds, scene, name):
+def measure_values(ds, scene, name, band=None):
     """The values over ``seed`` of ``name`` (a variable of the dataset, the wall scalars
-    averaged over the lateral walls) for ``scene``."""
+    averaged over the lateral walls; ``band`` the index of a height band) for ``scene``."""
     v = ds[name].sel(scene=scene)
+    if band is not None:
+        v = v.isel(height_band=band)
     return (v.mean("lateral_wall") if "lateral_wall" in v.dims else v).values
