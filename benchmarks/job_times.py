@@ -8,16 +8,20 @@ With ``--run`` it first runs the workflow of each tree (a checkout's root; its p
 imported through ``PYTHONPATH``) into a fresh folder, old first, ``-c 2``, timing each run's
 wall clock, so both are measured on the same machine in the same session. Figures are one
 rule (``figure``); the studies' benchmark files are named by their study. Prints (and saves,
-``record.py``) one line per rule: ``{"rule", "jobs", "median_s", "total_s"}`` for each run
-and, with two, ``"after_over_before"``; then a ``"summary"`` line with the job-seconds and,
-with ``--run``, the wall times.
+``record.py``) one line per rule, ``{"rule", "jobs", "median_s", "total_s",
+"startup_median_s"}`` for each run (``startup_median_s``: the median of the seconds from a
+job's process start to its log's first line, ``granular.pipeline.logs``; None for logs
+without it), and with two runs ``"after_over_before"``; then a ``"summary"`` line with the
+job-seconds and, with ``--run``, the wall times.
 """
 
 import argparse
 import collections
+import contextlib
 import csv
 import glob
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -28,11 +32,14 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 from record import Record  # noqa: E402
 
+STARTED = re.compile(r"started ([0-9.]+) s after its process")
+
 
 def rule_seconds(results, exclude=("smoke",)):
-    """``{rule: [seconds of each job]}`` from the benchmark files under ``results``, but for
-    the top folders ``exclude`` (the smoke run's, ``results/smoke``, inside the default's)."""
-    found = collections.defaultdict(list)
+    """``({rule: [seconds of each job]}, {rule: [start-up seconds of each job]})`` from the
+    benchmark files under ``results`` and the logs beside them, but for the top folders
+    ``exclude`` (the smoke run's, ``results/smoke``, inside the default's)."""
+    found, startups = collections.defaultdict(list), collections.defaultdict(list)
     for path in glob.glob(os.path.join(results, "**", "benchmarks", "*.tsv"), recursive=True):
         rule = os.path.splitext(os.path.basename(path))[0]
         if os.sep + "figures" in path or rule.startswith("fig"):
@@ -41,7 +48,12 @@ def rule_seconds(results, exclude=("smoke",)):
             continue
         with open(path, newline="") as fh:
             found[rule] += [float(row["s"]) for row in csv.DictReader(fh, delimiter="\t")]
-    return found
+        log = path.replace(os.sep + "benchmarks" + os.sep, os.sep + "logs" + os.sep)[:-4] + ".log"
+        with contextlib.suppress(OSError), open(log) as fh:
+            started = STARTED.search(fh.readline())
+            if started:
+                startups[rule].append(float(started.group(1)))
+    return found, startups
 
 
 def run_workflow(tree, results, configfile):
@@ -71,16 +83,19 @@ def main():
                 out = os.path.join(tmp, f"run{k}")
                 walls.append(run_workflow(tree, out, args.configfile))
                 folders.append(out)
-        runs = [rule_seconds(f) for f in folders]
+        runs, startups = zip(*(rule_seconds(f) for f in folders))
     with Record("job_times") as rec:
         for rule in sorted(set().union(*runs)):
             line = {"rule": rule}
             for k, r in enumerate(runs):
                 tag = "" if len(runs) == 1 else ("_before", "_after")[k]
                 s = r.get(rule, [])
+                up = startups[k].get(rule, [])
                 line.update({f"jobs{tag}": len(s),
                              f"median_s{tag}": round(statistics.median(s), 2) if s else None,
-                             f"total_s{tag}": round(sum(s), 1)})
+                             f"total_s{tag}": round(sum(s), 1),
+                             f"startup_median_s{tag}": round(statistics.median(up), 2)
+                             if up else None})
             if len(runs) == 2 and line["median_s_before"] and line["median_s_after"]:
                 line["after_over_before"] = round(line["median_s_after"]
                                                   / line["median_s_before"], 2)

@@ -131,19 +131,37 @@ def test_analysis_and_figure_code_never_reaches_the_engine(graph):
             assert not bad, f"{m} reaches {bad}"
 
 
-def test_an_analysis_or_figure_job_loads_no_numba():
-    """What a rule script of the analysis and figure stages imports, in a fresh interpreter:
-    numba and the engine stay out of the process."""
-    code = ("import sys\n"
-            "import granular.pipeline.postprocess, granular.pipeline.figures, "
-            "granular.pipeline.logs\n"
-            "import granular.io.paraview, granular.io.catalog\n"
-            "bad = sorted(m for m in sys.modules if m.split('.')[0] == 'numba'\n"
-            "             or m.startswith('granular.engine'))\n"
-            "print(bad)\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True).stdout
-    assert out.strip() == "[]", out
+SCRIPTS = Path(__file__).resolve().parents[1] / "workflow" / "scripts"
+LOADED = ("import sys\n{imports}\n"
+          "print(sorted({{m.split('.')[0] for m in sys.modules}} & {{'numba', 'matplotlib'}})"
+          " + sorted(m for m in sys.modules if m == 'granular.engine.engine'))\n")
+
+
+def test_a_rule_script_loads_numba_only_to_simulate_and_matplotlib_only_to_draw():
+    """What each stage's rule script imports before it runs, in a fresh interpreter of its
+    own: numba and the engine's kernels only where the stage simulates, matplotlib only where
+    it writes a figure, so that a job that does little starts in little time
+    (benchmarks/README.md, "Start-up")."""
+    from granular.pipeline.registry import STAGES
+
+    jobs = {}
+    for stage in STAGES.values():
+        if stage.scope == "cli":
+            continue
+        lines = (SCRIPTS / stage.script).read_text().splitlines()
+        code = LOADED.format(imports="\n".join(
+            line for line in lines if line.startswith(("import ", "from "))))
+        jobs[stage.key] = subprocess.Popen([sys.executable, "-c", code], text=True,
+                                           stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert len(jobs) > 15
+    for key, job in jobs.items():
+        out, err = job.communicate()
+        assert job.returncode == 0, err
+        loaded = set(ast.literal_eval(out.strip()))
+        stage = STAGES[key]
+        allowed = ({"numba", "granular.engine.engine"} if stage.simulates else set()) | (
+            {"matplotlib"} if any(p.endswith(".png") for p in stage.outputs.values()) else set())
+        assert loaded <= allowed, f"{key}: {sorted(loaded - allowed)}"
 
 
 def test_the_walker_resolves_relative_imports_and_names_submodules(tmp_path):

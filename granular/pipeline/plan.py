@@ -80,11 +80,13 @@ class Plan:
 
     def owner(self, key, file):
         """The scene key whose folder makes ``file`` (``initial``, ``settled``,
-        ``compaction``, or a file made from one of them: ``spheres``, ``field`` from the
-        state ``analysis.spheres.state``) for scene ``key``: ``key`` itself unless an earlier
+        ``compaction``, or a file made from one of them with the run's settings:
+        ``structure`` from ``settled``, ``spheres`` and ``field`` from the state
+        ``analysis.spheres.state``) for scene ``key``: ``key`` itself unless an earlier
         scene has the same parameters for every stage up to that file."""
-        if file in ("spheres", "field"):      # made from that state with the run's settings
-            file = self.config["analysis"]["spheres"]["state"]
+        while file not in self.owners and file in SCENE_FILES:
+            read = STAGES[SCENE_FILES[file]].reads[0]
+            file = self.config["analysis"]["spheres"]["state"] if read == "state" else read
         if key not in self.owners[file]:
             raise ConfigError(f"no scene {key!r} in this run's config: the scenes are "
                               f"{', '.join(sorted(self.owners[file]))}")
@@ -130,6 +132,7 @@ class Plan:
               "study-deep-column": studies["deep_column"]["enabled"],
               "study-sensitivity": self.sensitivity is not None,
               "study-engines": self.engines is not None,
+              "study-structure": studies["structure"]["enabled"] and bool(self.table),
               "study-janssen-columns": studies["janssen"]["enabled"],
               "study-janssen": studies["janssen"]["enabled"],
               "paper-reference": bool(self.table), "stress-table": bool(self.table)}
@@ -530,8 +533,9 @@ def _engine_runs(p):
             for n, seeds in by_scene.items() for seed, key in seeds.items()]
 
 
-def _table_files(p):
-    return [p.scene_file(k, "compaction") for n in p.table for k in p.members[n].values()]
+def _table_files(p, file="compaction"):
+    """The ``file`` of every member of the table's scenes, scene by scene, seed by seed."""
+    return [p.scene_file(k, file) for n in p.table for k in p.members[n].values()]
 
 
 def _error_inputs(p):
@@ -560,6 +564,7 @@ _INPUTS = {
         for f in ("settled", "compaction")},
     "study-engines": lambda p: {
         "compaction": [p.scene_file(key, "compaction") for *_, key in _engine_runs(p)]},
+    "study-structure": lambda p: {f: _table_files(p, f) for f in ("structure", "compaction")},
     "study-janssen": lambda p: {"columns": [
         p.path("study-janssen-columns", wall_friction=f"{mu:g}")
         for mu in p.config["studies"]["janssen"]["wall_friction"]]},
@@ -586,6 +591,8 @@ _DERIVED = {
         "radii": p.sensitivity.radii if p.sensitivity else [],
         "seeds": p.sensitivity.seeds if p.sensitivity else 0}),
     "study-engines": (("runs",), lambda p: {"runs": [run[:3] for run in _engine_runs(p)]}),
+    "study-structure": (("members",), lambda p: {"members": [
+        [n, seed] for n in p.table for seed in p.members[n]]}),
     "import-state": (("kind", "dt"), lambda p, scene: {
         k: p.imports[scene].get(k) for k in ("kind", "dt")}),
     "import-series": (("kind", "dt"), lambda p, scene: {

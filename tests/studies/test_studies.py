@@ -352,8 +352,8 @@ def test_deep_column_scene_and_a_short_run(tmp_path):
 
 
 def test_study_rules_resolve_in_a_dry_run(tmp_path):
-    """A Snakefile that includes the studies' rules after common.smk, with the simulation and
-    the table they read: `snakemake -n` plans each study rule for the outputs of the plan's
+    """A Snakefile that includes the studies' rules after common.smk, with the simulation,
+    the analysis and the table they read: `snakemake -n` plans each study rule for the outputs of the plan's
     study jobs (default config: the paper's two scenes)."""
     for d in ("workflow", "config"):
         shutil.copytree(ROOT / d, tmp_path / d, ignore=shutil.ignore_patterns("__pycache__"))
@@ -361,6 +361,7 @@ def test_study_rules_resolve_in_a_dry_run(tmp_path):
         'configfile: "config/config.yaml"\n'
         'include: "workflow/rules/common.smk"\n'
         'include: "workflow/rules/simulate.smk"\n'
+        'include: "workflow/rules/analyse.smk"\n'
         'include: "workflow/rules/studies.smk"\n'
         'include: "workflow/rules/outputs.smk"\n'
         "rule all:\n    input: [p for stage, wc in PLAN.jobs() if stage.startswith('study-')"
@@ -371,7 +372,7 @@ def test_study_rules_resolve_in_a_dry_run(tmp_path):
     out = proc.stdout
     for rule in ("study_analytic", "study_compaction", "study_error_vs_runtime",
                  "study_stability_cases", "study_deep_column", "study_stability",
-                 "study_sensitivity", "stress_table"):
+                 "study_sensitivity", "study_structure", "structure", "stress_table"):
         assert rule in out, rule
     assert "results/paper_mu0.3/settled.nc" in out
 

@@ -298,6 +298,7 @@ def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
                 "study_analytic": 1, "study_compaction": 1, "study_error_vs_runtime": 1,
                 "study_stability_cases": 1, "study_deep_column": 1, "study_stability": 1,
                 "study_sensitivity": 1, "study_engines": 1,
+                "structure": sum(members.values()), "study_structure": 1,
                 "study_janssen_columns": len(base["studies"]["janssen"]["wall_friction"]),
                 "study_janssen": 1}
     assert counts == expected

@@ -33,3 +33,20 @@ rule field:
         **params("field"),
     script:
         "../scripts/field.py"
+
+
+rule structure:
+    input:
+        unpack(inputs("structure")),
+    output:
+        **outputs("structure"),
+    log:
+        log_of("structure"),
+    benchmark:
+        benchmark_of("structure")
+    resources:
+        **resources_of("structure"),
+    params:
+        **params("structure"),
+    script:
+        "../scripts/structure.py"

@@ -77,6 +77,21 @@ rule study_engines:
         "../scripts/study_engines.py"
 
 
+rule study_structure:
+    input:
+        unpack(inputs("study-structure")),
+    output:
+        **outputs("study-structure"),
+    log:
+        log_of("study-structure"),
+    benchmark:
+        benchmark_of("study-structure")
+    params:
+        **params("study-structure"),
+    script:
+        "../scripts/study_structure.py"
+
+
 rule study_janssen_columns:
     output:
         **outputs("study-janssen-columns"),

@@ -221,6 +221,13 @@ properties:
             items: {type: integer, minimum: 1}
             default: [1]
             description: the MPI rank counts LAMMPS runs the members on (each a column of the study)
+      structure:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: the structure of the table's settled packings beside their stresses (results/studies/structure.*)
+        properties:
+          enabled: {type: boolean, default: true, description: run the structure study}
       janssen:
         type: object
         default: {}

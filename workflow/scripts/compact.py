@@ -1,8 +1,10 @@
-from granular.pipeline import simulation
 from granular.pipeline.logs import log_to
-from granular.pipeline.params import scene_from_params
 
 log_to(snakemake.log[0])
+
+from granular.pipeline import simulation
+from granular.pipeline.params import scene_from_params
+
 simulation.set_threads(snakemake.threads)
 scene = scene_from_params(snakemake.params.scene, snakemake.params.name)
 simulation.run_compact(scene, snakemake.input[0], snakemake.output[0],

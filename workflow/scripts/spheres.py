@@ -1,6 +1,8 @@
-from granular.pipeline import postprocess
 from granular.pipeline.logs import log_to
 
 log_to(snakemake.log[0])
+
+from granular.pipeline import postprocess
+
 postprocess.run_spheres(snakemake.input[0], snakemake.output[0], snakemake.params.spacing,
                      snakemake.params.radius)

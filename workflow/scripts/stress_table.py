@@ -1,7 +1,9 @@
-from granular.pipeline import postprocess
 from granular.pipeline.logs import log_to
 
 log_to(snakemake.log[0])
+
+from granular.pipeline import postprocess
+
 files = iter(snakemake.input.compaction)  # the members' files, scene by scene, seed by seed
 scenes = {name: (case, {seed: next(files) for seed in seeds})
           for name, (case, seeds) in snakemake.params.members.items()}

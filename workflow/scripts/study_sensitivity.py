@@ -1,7 +1,9 @@
 from granular.pipeline.logs import log_to
-from granular.studies.sensitivity import stages
 
 log_to(snakemake.log[0])
+
+from granular.studies.sensitivity import stages
+
 p, out = snakemake.params, snakemake.output
 runs = [(v, scene, seed, settled, compaction) for (v, scene, seed), settled, compaction
         in zip(p.runs, snakemake.input.settled, snakemake.input.compaction)]

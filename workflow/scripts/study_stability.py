@@ -1,5 +1,7 @@
 from granular.pipeline.logs import log_to
-from granular.studies.stability import stages
 
 log_to(snakemake.log[0])
+
+from granular.studies.stability import stages
+
 stages.run_table(list(snakemake.input), snakemake.output.nc, snakemake.output.md)

@@ -1,25 +1,17 @@
 """The structure study's file-to-file steps: one packing's ``structure.nc``
-(:func:`measure_file`) and the study over the table's members (:func:`run_structure`).
-
-Neither is a registry stage yet: their provenance is the code of the functions named in
-:data:`MEMBER_CODE` and :data:`STUDY_CODE`, which the registry's rows (``structure``,
-``study-structure``) would name as their entry points."""
+(:func:`measure_file`, the registry's stage ``structure``) and the study over the table's
+members (:func:`run_structure`, stage ``study-structure``)."""
 
 import numpy as np
 
 from ...analysis import stress, structure, tables
 from ...io import datasets
-from ...io.provenance import code
+from ...io.datasets import STRUCTURE_SCALARS, STRUCTURE_WALLS
+from ...pipeline.params import stage_code
 from ...plots.studies import structure as figure
 from ...plots.style import drawn_by
 from .report import markdown
 from .summary import BANDS, study_dataset
-
-MEMBER_CODE = ("granular.studies.structure.stages:measure_file",)
-"""Entry points of a packing's structure."""
-
-STUDY_CODE = ("granular.studies.structure.stages:run_structure",)
-"""Entry points of the study."""
 
 STATES = ("settle", "compact", "import-state")
 """Stages whose files hold a state that can be measured."""
@@ -49,26 +41,43 @@ def measure_file(state_path, out, **options):
     measured, did = measure_state(state_path, **options)
     return datasets.write(datasets.structure_dataset(measured), out, "structure",
                           measured["settings"], [did], title="structure of the packing",
-                          code=code("structure", MEMBER_CODE))
+                          code=stage_code("structure"))
 
 
-def run_structure(members, out_nc, out_md, out_png, at=1.0, **options):
+def measured_of(ds, wall_distance=None):
+    """The :func:`granular.analysis.structure.measure` scalars, wall scalars, profiles and
+    settings that a study takes, read back from a packing's ``structure.nc`` dataset ``ds``;
+    the profiles interpolated onto ``wall_distance`` (m) where given (a member's bins follow
+    its own mean radius)."""
+    h = ds["wall_distance"].values
+    profile = ds["density_profile"].values
+    if wall_distance is not None:
+        profile = np.stack([np.interp(wall_distance, h, row) for row in profile])
+        h = wall_distance
+    return {**{k: ds[k].values for k in STRUCTURE_SCALARS + STRUCTURE_WALLS},
+            "cutoff": float(ds["neighbour_cutoff"]), "mean_diameter": float(ds["mean_diameter"]),
+            "profile": profile, "walls_measured": list(ds["lateral_wall"].values),
+            "wall_distance": h,
+            "settings": {k[len("structure_"):]: v for k, v in ds.attrs.items()
+                         if k.startswith("structure_")}}
+
+
+def run_structure(members, out_nc, out_md, out_png, at=1.0):
     """Write the study's ``structure.nc`` over the members and from it ``structure.md`` and
-    ``structure.png``. ``members``: ``(scene, seed, state file, compaction file)`` of every
-    member, the state file the one measured (its settled.nc), the compaction's Eq. 1
-    stresses taken at ``at`` s as the table takes them
+    ``structure.png``. ``members``: ``(scene, seed, structure file, compaction file)`` of
+    every member, the structure file its settled packing's (:func:`measure_file`), the
+    compaction's Eq. 1 stresses taken at ``at`` s as the table takes them
     (:func:`granular.analysis.tables.quantities`) and the lateral walls' pressure by height
     from its final state (:func:`granular.analysis.stress.lateral_wall_pressure`). Every
-    member's profiles use the bins of the first member's radii. ``options`` as
-    :func:`granular.analysis.structure.measure` takes. Returns the dataset as written."""
-    values, parents, scenes, bins = {}, [], [], {}
-    for scene, seed, state_path, compaction in members:
-        if not bins:
-            state, _ = datasets.open_state(state_path, STATES)
-            bins["bin_width"], bins["depth"] = _bins(state["radius"])
-        measured, did = measure_state(state_path, **bins, **options)
+    member's profiles are put on the first member's distances from the walls. Returns the
+    dataset as written."""
+    values, parents, scenes, grid = {}, [], [], None
+    for scene, seed, structure_path, compaction in members:
+        st = datasets.open_dataset(structure_path, "structure")
+        measured = measured_of(st, grid)
+        grid = measured["wall_distance"]
         ds = datasets.open_dataset(compaction, "compact")
-        parents += [did, ds.attrs["dataset_id"]]
+        parents += [st.attrs["dataset_id"], ds.attrs["dataset_id"]]
         quantities = tables.quantities(ds, at)
         quantities["lateral_pressure"] = stress.lateral_wall_pressure(
             datasets.state_from_dataset(ds), BANDS)
@@ -76,12 +85,11 @@ def run_structure(members, out_nc, out_md, out_png, at=1.0, **options):
         scenes += [scene] if scene not in scenes else []
     ds = study_dataset(values, scenes)
     datasets.write(ds, out_nc, "study-structure",
-                   {"members": [list(map(str, m[:2])) for m in members], "at": at,
-                    **{k: v for k, v in options.items()}},
+                   {"members": [list(map(str, m[:2])) for m in members], "at": at},
                    sorted(set(parents)), title="the structure of the table's packings",
-                   code=code("study-structure", STUDY_CODE))
+                   code=stage_code("study-structure"))
     written = datasets.open_dataset(out_nc, "study-structure")
     datasets.write_text(out_md, markdown(written))
-    with drawn_by(code("study-structure", STUDY_CODE)):
+    with drawn_by(stage_code("study-structure")):
         figure(written, out_png)
     return written
