@@ -52,7 +52,16 @@ from numba import njit, prange
 
 from .cache import lock_numba_cache
 from .prefetch import MIN_PARTICLES, ROWS_AHEAD, prefetch
-from .state import WALL_GAMMA_N, WALL_GAMMA_T, WALL_KN, WALL_KT, WALL_MU, Records
+from .state import (
+    CAP_ELASTIC,
+    CAP_TOTAL,
+    WALL_GAMMA_N,
+    WALL_GAMMA_T,
+    WALL_KN,
+    WALL_KT,
+    WALL_MU,
+    Records,
+)
 
 lock_numba_cache()   # saves to numba's cache one process at a time (granular.engine.cache)
 
@@ -78,6 +87,17 @@ def normal_elastic(kn, hertz, r_ij, h):
     return kn * r_ij * h
 
 
+@njit(cache=True, fastmath=FMA, inline="always")
+def _elastic_apart(kn, hertz, r_ij, h):
+    """:func:`normal_elastic` with its products grouped otherwise (equal to rounding): the
+    elastic normal force a variant's cap takes. The same expression would be merged with the
+    normal force's, and its product, used twice, would no longer fuse into ``F_n^e - gamma_n
+    m_ij v_n`` (:data:`FMA`): today's law would then change by rounding."""
+    if hertz:
+        return kn * (np.sqrt(r_ij * h) * h)
+    return kn * (r_ij * h)
+
+
 @njit(cache=True, fastmath=FMA, inline="always", error_model="numpy")
 def _tangential(kt0, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz, vtx, vty, vtz, x0, x1, x2,
                 hist_dt):
@@ -88,27 +108,7 @@ def _tangential(kt0, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz, vtx, vty, vtz, 
     velocity; ``x0..x2`` the stored tangential displacement xi (m). Returns
     ``(ftx, fty, ftz, xi0, xi1, xi2)``.
     """
-    # turn the stored displacement into the current tangent plane, keeping its length: the
-    # projection p = xi - (xi.n) n shrinks it by the factor sqrt(1 - t), t = (xi.n)^2/|xi|^2
-    xn = x0 * nx + x1 * ny + x2 * nz
-    p0 = x0 - xn * nx
-    p1 = x1 - xn * ny
-    p2 = x2 - xn * nz
-    old2 = x0 * x0 + x1 * x1 + x2 * x2
-    t = xn * xn * (1.0 / old2)      # (NaN for xi = 0: the exact branch, which keeps p)
-    if t < SERIES_MAX:
-        # the rescale (1 - t)^(-1/2) by its series (SERIES_MAX): no root waits on the normal
-        s = 1.0 + t * (0.5 + 0.375 * t)
-        p0 *= s
-        p1 *= s
-        p2 *= s
-    else:
-        new2 = p0 * p0 + p1 * p1 + p2 * p2
-        if new2 > 0.0 and new2 != old2:
-            s = np.sqrt(old2 / new2)
-            p0 *= s
-            p1 *= s
-            p2 *= s
+    p0, p1, p2 = _turn(x0, x1, x2, nx, ny, nz)
     p0 += vtx * hist_dt
     p1 += vty * hist_dt
     p2 += vtz * hist_dt
@@ -121,18 +121,123 @@ def _tangential(kt0, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz, vtx, vty, vtz, 
     ft2 = ftx * ftx + fty * fty + ftz * ftz
     if ft2 > cap * cap:
         # sliding: Coulomb cap, and the spring is held at the cap so xi stays bounded
-        if ft2 > 0.0:
-            s = cap / np.sqrt(ft2)
-            ftx *= s
-            fty *= s
-            ftz *= s
-        sp = kt * np.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
-        if sp > cap:
-            s = cap / sp
-            p0 *= s
-            p1 *= s
-            p2 *= s
+        ftx, fty, ftz = _scaled(ftx, fty, ftz, ft2, cap)
+        p0, p1, p2 = _spring_at_cap(kt, p0, p1, p2, cap)
     return ftx, fty, ftz, p0, p1, p2
+
+
+@njit(cache=True, fastmath=FMA, inline="always")
+def _times(x0, x1, x2, s):
+    """``(x0 s, x1 s, x2 s)``."""
+    return x0 * s, x1 * s, x2 * s
+
+
+@njit(cache=True, fastmath=FMA, inline="always", error_model="numpy")
+def _scaled(fx, fy, fz, f2, cap):
+    """``(fx, fy, fz)`` of squared length ``f2`` scaled to the length ``cap`` (unchanged when
+    zero)."""
+    if f2 > 0.0:
+        return _times(fx, fy, fz, cap / np.sqrt(f2))
+    return fx, fy, fz
+
+
+@njit(cache=True, fastmath=FMA, inline="always", error_model="numpy")
+def _spring_at_cap(kt, p0, p1, p2, cap):
+    """The history ``p`` shortened so that its spring ``kt |p|`` is no more than ``cap``."""
+    sp = kt * np.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+    if sp > cap:
+        return _times(p0, p1, p2, cap / sp)
+    return p0, p1, p2
+
+
+@njit(cache=True, fastmath=FMA, inline="always", error_model="numpy")
+def _turn(x0, x1, x2, nx, ny, nz):
+    """The stored displacement xi turned into the tangent plane of ``n``, its length kept."""
+    # the projection p = xi - (xi.n) n shrinks it by the factor sqrt(1 - t),
+    # t = (xi.n)^2/|xi|^2
+    xn = x0 * nx + x1 * ny + x2 * nz
+    p0 = x0 - xn * nx
+    p1 = x1 - xn * ny
+    p2 = x2 - xn * nz
+    old2 = x0 * x0 + x1 * x1 + x2 * x2
+    t = xn * xn * (1.0 / old2)      # (NaN for xi = 0: the exact branch, which keeps p)
+    if t < SERIES_MAX:
+        # the rescale (1 - t)^(-1/2) by its series (SERIES_MAX): no root waits on the normal
+        s = 1.0 + t * (0.5 + 0.375 * t)
+        p0, p1, p2 = _times(p0, p1, p2, s)
+    else:
+        new2 = p0 * p0 + p1 * p1 + p2 * p2
+        if new2 > 0.0 and new2 != old2:
+            p0, p1, p2 = _times(p0, p1, p2, np.sqrt(old2 / new2))
+    return p0, p1, p2
+
+
+@njit(cache=True, fastmath=FMA, inline="always", error_model="numpy")
+def contact_stiffness(kt0, kn, hertz, ratio, r_ij, h):
+    """The tangential stiffness k_t (N/m) of a contact: Mindlin's ``kt0 sqrt(R_ij h)`` when
+    ``ratio`` is 0, else ``ratio`` times the normal secant stiffness F_n^e/h, ``kn sqrt(R_ij
+    h)`` (Hertz) or ``kn R_ij`` (Hooke)."""
+    if ratio == 0.0:
+        return kt0 * np.sqrt(r_ij * h)
+    if hertz:
+        return ratio * (kn * np.sqrt(r_ij * h))
+    return ratio * (kn * r_ij)
+
+
+@njit(cache=True, fastmath=FMA, inline="always", error_model="numpy")
+def _tangential_variant(kt, ct, mu, fe, fn, cap_mode, dashpot_in_cap, project, rescale_total,
+                        nx, ny, nz, vtx, vty, vtz, x0, x1, x2, hist_dt):
+    """Tangential force and updated history of one contact of a variant of the law
+    (:class:`granular.engine.state.Law`; docs/physics.md, "Tangential law variants"): the
+    contact's stiffness ``kt`` (N/m, :func:`contact_stiffness`), its dashpot ``ct = gamma_t
+    m_ij`` (kg/s), ``mu``, the elastic and the total normal force ``fe``, ``fn`` (N) and the
+    variant's flags; the rest as :func:`_tangential`."""
+    if project:      # advanced, then projected on the tangent plane (its length not kept)
+        p0 = x0 + vtx * hist_dt
+        p1 = x1 + vty * hist_dt
+        p2 = x2 + vtz * hist_dt
+        pn = p0 * nx + p1 * ny + p2 * nz
+        p0 -= pn * nx
+        p1 -= pn * ny
+        p2 -= pn * nz
+    else:
+        p0, p1, p2 = _turn(x0, x1, x2, nx, ny, nz)
+        p0 += vtx * hist_dt
+        p1 += vty * hist_dt
+        p2 += vtz * hist_dt
+    if cap_mode == CAP_TOTAL:
+        cap = mu * abs(fn)
+    elif cap_mode == CAP_ELASTIC:
+        cap = mu * abs(fe)
+    else:
+        cap = mu * max(fn, 0.0)
+    sx = -kt * p0          # the spring
+    sy = -kt * p1
+    sz = -kt * p2
+    dx = -ct * vtx         # the dashpot
+    dy = -ct * vty
+    dz = -ct * vtz
+    if dashpot_in_cap:
+        ftx = sx + dx
+        fty = sy + dy
+        ftz = sz + dz
+        ft2 = ftx * ftx + fty * fty + ftz * ftz
+        if ft2 > cap * cap:
+            ftx, fty, ftz = _scaled(ftx, fty, ftz, ft2, cap)
+            if rescale_total:      # the spring is what the capped force leaves the dashpot
+                p0 = (dx - ftx) / kt
+                p1 = (dy - fty) / kt
+                p2 = (dz - ftz) / kt
+            else:
+                p0, p1, p2 = _spring_at_cap(kt, p0, p1, p2, cap)
+        return ftx, fty, ftz, p0, p1, p2
+    s2 = sx * sx + sy * sy + sz * sz
+    if s2 > cap * cap:     # sliding: the spring alone, at the cap, and no dashpot
+        s = cap / np.sqrt(s2)
+        fx, fy, fz = _times(sx, sy, sz, s)
+        p0, p1, p2 = _times(p0, p1, p2, s)
+        return fx, fy, fz, p0, p1, p2
+    return sx + dx, sy + dy, sz + dz, p0, p1, p2
 
 
 # -- pieces both row kernels share --------------------------------------------------------
@@ -328,6 +433,8 @@ def frictional_rows(i0, i1, p, nl, w, law, hist_dt, update_history, wall_force, 
     w_law = w.law
     kn, hertz, gamma_n = law.kn, law.hertz, law.gamma_n
     kt, gamma_t, mu = law.kt, law.gamma_t, law.mu
+    variant, cap_mode, in_cap = law.variant, law.cap, law.dashpot_in_cap
+    project, rescale_total, ratio = law.project, law.rescale_total, law.stiffness_ratio
     n_walls = offset.shape[0]
     far = pos.shape[0] >= MIN_PARTICLES      # the state outgrows the caches: prefetch
     record = rec.first.shape[0] > 0
@@ -373,11 +480,19 @@ def frictional_rows(i0, i1, p, nl, w, law, hist_dt, update_history, wall_force, 
             wy = li * oiy - lj * omega[j, 1]
             wz = li * oiz - lj * omega[j, 2]
             fn = normal_elastic(kn, hertz, r_ij, h) - gamma_n * m_ij * vn
-            ftx, fty, ftz, x0, x1, x2 = _tangential(
-                kt, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz,
-                ux - vn * nx + (wy * nz - wz * ny), uy - vn * ny + (wz * nx - wx * nz),
-                uz - vn * nz + (wx * ny - wy * nx), xi_pair[k, 0], xi_pair[k, 1],
-                xi_pair[k, 2], hist_dt)
+            vtx = ux - vn * nx + (wy * nz - wz * ny)
+            vty = uy - vn * ny + (wz * nx - wx * nz)
+            vtz = uz - vn * nz + (wx * ny - wy * nx)
+            if variant:
+                ftx, fty, ftz, x0, x1, x2 = _tangential_variant(
+                    contact_stiffness(kt, kn, hertz, ratio, r_ij, h), gamma_t * m_ij, mu,
+                    _elastic_apart(kn, hertz, r_ij, h), fn, cap_mode, in_cap, project,
+                    rescale_total, nx, ny, nz, vtx, vty, vtz, xi_pair[k, 0], xi_pair[k, 1],
+                    xi_pair[k, 2], hist_dt)
+            else:
+                ftx, fty, ftz, x0, x1, x2 = _tangential(
+                    kt, gamma_t, mu, r_ij, m_ij, h, fn, nx, ny, nz, vtx, vty, vtz,
+                    xi_pair[k, 0], xi_pair[k, 1], xi_pair[k, 2], hist_dt)
             if update_history:
                 xi_pair[k, 0] = x0
                 xi_pair[k, 1] = x1
@@ -421,12 +536,21 @@ def frictional_rows(i0, i1, p, nl, w, law, hist_dt, update_history, wall_force, 
             vn = ux * nx + uy * ny + uz * nz
             fn = (normal_elastic(w_law[kw, WALL_KN], hertz, ri, h)
                   - w_law[kw, WALL_GAMMA_N] * mi * vn)
-            ftx, fty, ftz, x0, x1, x2 = _tangential(
-                w_law[kw, WALL_KT], w_law[kw, WALL_GAMMA_T], w_law[kw, WALL_MU], ri, mi, h, fn,
-                nx, ny, nz, ux - vn * nx + li * (oiy * nz - oiz * ny),
-                uy - vn * ny + li * (oiz * nx - oix * nz),
-                uz - vn * nz + li * (oix * ny - oiy * nx), xi_wall[i, kw, 0],
-                xi_wall[i, kw, 1], xi_wall[i, kw, 2], hist_dt)
+            vtx = ux - vn * nx + li * (oiy * nz - oiz * ny)
+            vty = uy - vn * ny + li * (oiz * nx - oix * nz)
+            vtz = uz - vn * nz + li * (oix * ny - oiy * nx)
+            if variant:
+                ftx, fty, ftz, x0, x1, x2 = _tangential_variant(
+                    contact_stiffness(w_law[kw, WALL_KT], w_law[kw, WALL_KN], hertz, ratio, ri,
+                                      h), w_law[kw, WALL_GAMMA_T] * mi, w_law[kw, WALL_MU],
+                    _elastic_apart(w_law[kw, WALL_KN], hertz, ri, h), fn, cap_mode, in_cap,
+                    project, rescale_total, nx, ny, nz, vtx, vty, vtz, xi_wall[i, kw, 0],
+                    xi_wall[i, kw, 1], xi_wall[i, kw, 2], hist_dt)
+            else:
+                ftx, fty, ftz, x0, x1, x2 = _tangential(
+                    w_law[kw, WALL_KT], w_law[kw, WALL_GAMMA_T], w_law[kw, WALL_MU], ri, mi, h,
+                    fn, nx, ny, nz, vtx, vty, vtz, xi_wall[i, kw, 0], xi_wall[i, kw, 1],
+                    xi_wall[i, kw, 2], hist_dt)
             if update_history:
                 xi_wall[i, kw, 0] = x0
                 xi_wall[i, kw, 1] = x1
@@ -652,9 +776,13 @@ def _normal_energy(kn, hertz, r_ij, h):
 
 
 @njit(cache=True, fastmath=FMA, inline="always")
-def _tangential_energy(kt, r_ij, h, x0, x1, x2):
-    """Energy (J) of the tangential spring k_t = kt sqrt(R h) stretched by xi."""
-    return 0.5 * kt * np.sqrt(r_ij * h) * (x0 ** 2 + x1 ** 2 + x2 ** 2)
+def _tangential_energy(kt, kn, hertz, ratio, r_ij, h, x0, x1, x2):
+    """Energy (J) of the tangential spring stretched by xi: k_t = kt sqrt(R h), or with a
+    ``ratio`` that of :func:`contact_stiffness`."""
+    if ratio == 0.0:
+        return 0.5 * kt * np.sqrt(r_ij * h) * (x0 ** 2 + x1 ** 2 + x2 ** 2)
+    return 0.5 * contact_stiffness(kt, kn, hertz, ratio, r_ij, h) * (x0 ** 2 + x1 ** 2
+                                                                      + x2 ** 2)
 
 
 @njit(cache=True, fastmath=FMA, error_model="numpy")
@@ -672,6 +800,7 @@ def elastic_energy(p, nl, w, law):
     pos, radius, mass, start, nbr, xi_pair = p.pos, p.radius, p.mass, nl.start, nl.j, nl.xi
     normal, offset, xi_wall, w_law = w.normal, w.offset, w.xi, w.law
     kn, kt, hertz, frictional = law.kn, law.kt, law.hertz, law.frictional
+    ratio = law.stiffness_ratio
     e = 0.0
     for i in range(pos.shape[0]):
         ri = radius[i]
@@ -685,14 +814,15 @@ def elastic_energy(p, nl, w, law):
             r_ij = _reduced(ri, rj, rsum, mass[i], mass[j])[0]
             e += _normal_energy(kn, hertz, r_ij, h)
             if frictional:   # (a frictionless run has no history to index)
-                e += _tangential_energy(kt, r_ij, h, xi_pair[k, 0], xi_pair[k, 1],
-                                        xi_pair[k, 2])
+                e += _tangential_energy(kt, kn, hertz, ratio, r_ij, h, xi_pair[k, 0],
+                                        xi_pair[k, 1], xi_pair[k, 2])
         for k in range(offset.shape[0]):
             h = ri - _wall_gap(pix, piy, piz, normal, offset, k)[3]
             if h <= 0.0:
                 continue
             e += _normal_energy(w_law[k, WALL_KN], hertz, ri, h)
             if frictional:
-                e += _tangential_energy(w_law[k, WALL_KT], ri, h, xi_wall[i, k, 0],
-                                        xi_wall[i, k, 1], xi_wall[i, k, 2])
+                e += _tangential_energy(w_law[k, WALL_KT], w_law[k, WALL_KN], hertz, ratio, ri,
+                                        h, xi_wall[i, k, 0], xi_wall[i, k, 1],
+                                        xi_wall[i, k, 2])
     return e

@@ -71,8 +71,8 @@ class Engine(Guard):
         p = self.particles
         self.n = len(p.radius)
         pair = pair_coefficients(scene)
-        self.law = state.Law(bool(scene.frictional), scene.contact.alpha == 1.5, pair.kn,
-                             pair.kt, pair.gamma_n, pair.gamma_t, pair.mu)
+        self.law = state.law(scene.frictional, scene.contact.alpha == 1.5, pair.kn, pair.kt,
+                             pair.gamma_n, pair.gamma_t, pair.mu, scene.contact.tangential)
         self.time_scales = None
         if dt is None:
             dt, self.time_scales = choose_dt(scene, p.pos, p.vel, p.radius, p.mass)

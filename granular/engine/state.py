@@ -93,6 +93,31 @@ class Law(NamedTuple):
     gamma_n: float           # 1/s
     gamma_t: float           # 1/s
     mu: float
+    # the tangential law's variant (granular.model.scene.Tangential; read once a pass):
+    variant: bool            # not this project's law: the kernels take _tangential_variant
+    cap: int                 # the cap's normal force: CAP_TOTAL, CAP_ELASTIC or CAP_REPULSIVE
+    dashpot_in_cap: bool     # the spring + dashpot sum is capped (else the spring alone)
+    project: bool            # history advanced, then projected (else turned, length kept)
+    rescale_total: bool      # sliding: spring + dashpot at the cap (else the spring alone)
+    stiffness_ratio: float   # k_t over the normal secant stiffness; 0: Mindlin, kt sqrt(R h)
+
+
+CAP_TOTAL, CAP_ELASTIC, CAP_REPULSIVE = range(3)
+"""The values of :attr:`Law.cap`: the Coulomb cap's normal force |F_n^e + F_n^v|, |F_n^e| or
+max(F_n^e + F_n^v, 0)."""
+
+
+def law(frictional, hertz, kn, kt, gamma_n, gamma_t, mu, tangential):
+    """The :class:`Law` of these constants and the tangential variant ``tangential`` (a
+    :class:`granular.model.scene.Tangential`)."""
+    t = tangential
+    cap = {"total": CAP_TOTAL, "elastic": CAP_ELASTIC, "repulsive": CAP_REPULSIVE}[t.cap]
+    default = (t.cap, t.dashpot_in_cap, t.history, t.rescale, t.stiffness) == (
+        "total", True, "rotate_keep_length", "spring", "mindlin")
+    return Law(bool(frictional), bool(hertz), float(kn), float(kt), float(gamma_n),
+               float(gamma_t), float(mu), not default, cap, bool(t.dashpot_in_cap),
+               t.history == "project", t.rescale == "total",
+               float(t.stiffness_ratio) if t.stiffness == "ratio" else 0.0)
 
 
 class Stepping(NamedTuple):

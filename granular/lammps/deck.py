@@ -16,7 +16,10 @@ each term and what departs):
 - damping ``mass_velocity``: ``gamma_n m_ij v_n``, as the paper's dashpot.
 - tangential ``mindlin kt x_gamma_t mu``: ``kt sqrt(R_ij h) xi`` with ``gamma_t m_ij v_t``
   (``x_gamma_t = gamma_t/gamma_n``), capped at ``mu |F_n^e + F_n^v|``; frictionless scenes
-  take ``linear_nohistory 0 0`` (no tangential force).
+  take ``linear_nohistory 0 0`` (no tangential force). That is the ``contact.tangential``
+  preset lammps exactly, and this project's default with the sliding rule docs/lammps.md
+  states; the scene refuses every other variant on LAMMPS
+  (:data:`granular.model.scene.LAMMPS_TANGENTIAL`).
 - walls: one ``fix wall/gran`` per wall and radius group (``R_ij = R_i``, ``m_ij = m_i``),
   with the wall's own material (:func:`granular.model.materials.wall_coefficients`); the
   compacting wall is a plane region moved at ``compact.velocity`` (``fix wall/gran/region``).

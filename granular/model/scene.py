@@ -125,14 +125,61 @@ class Material:
 
 
 @dataclass(frozen=True)
+class Tangential:
+    """The variant of the tangential law (docs/physics.md, "Tangential law variants"): the
+    Coulomb cap's normal force ``cap`` ("total" |F_n^e + F_n^v|, "elastic" |F_n^e|,
+    "repulsive" max(F_n^e + F_n^v, 0)); whether the dashpot counts toward the cap
+    (``dashpot_in_cap``); how the history is turned into the tangent plane (``history``:
+    "rotate_keep_length" or "project") and rescaled while sliding (``rescale``: "spring" or
+    "total"); the stiffness (``stiffness``: "mindlin", kt sqrt(R_ij h), or "ratio",
+    ``stiffness_ratio`` times the normal secant stiffness F_n^e/h; the ratio None for
+    mindlin). The default is this project's law (:data:`TANGENTIAL_PRESETS` ``granular``)."""
+
+    cap: str = "total"
+    dashpot_in_cap: bool = True
+    history: str = "rotate_keep_length"
+    rescale: str = "spring"
+    stiffness: str = "mindlin"
+    stiffness_ratio: float | None = None
+
+    @property
+    def preset(self) -> str | None:
+        """The preset these fields are, or None for a combination of no preset."""
+        return next((k for k, v in TANGENTIAL_PRESETS.items() if v == self), None)
+
+
+TANGENTIAL_PRESETS = {
+    "granular": Tangential(),
+    "lammps": Tangential(rescale="total"),
+    "liggghts": Tangential(dashpot_in_cap=False, history="project"),
+    "yade": Tangential(cap="repulsive", dashpot_in_cap=False),
+}
+"""The presets of ``contact.tangential``: this project's law and the structure of the
+tangential law of LAMMPS' ``tangential mindlin``, LIGGGHTS' ``tangential_model history`` and
+YADE's ``Law2_ScGeom_ViscElPhys_Basic`` (docs/physics.md, "Tangential law variants"; each
+keeps the Mindlin stiffness, which ``stiffness: ratio`` replaces)."""
+
+LAMMPS_TANGENTIAL = (TANGENTIAL_PRESETS["granular"], TANGENTIAL_PRESETS["lammps"])
+"""The tangential laws ``engine.name: lammps`` runs (:mod:`granular.lammps.deck`): LAMMPS'
+``tangential mindlin`` is the preset lammps exactly, and this project's default mapped onto it
+with the sliding rule docs/lammps.md states."""
+
+DEFAULT_TANGENTIAL = TANGENTIAL_PRESETS["granular"]
+"""This project's tangential law: a scene that has it keeps the ids it had before the key
+existed (:func:`granular.pipeline.params.parameters` leaves ``contact.tangential`` out)."""
+
+
+@dataclass(frozen=True)
 class Contact:
     """Contact law: alpha 1.0 (Hooke) or 1.5 (Hertz); friction coefficient mu (-);
-    damping_normal gamma_n and damping_tangential gamma_t (1/s)."""
+    damping_normal gamma_n and damping_tangential gamma_t (1/s); tangential, the variant of
+    the tangential law (:class:`Tangential`)."""
 
     alpha: float
     friction: float
     damping_normal: float
     damping_tangential: float
+    tangential: Tangential = DEFAULT_TANGENTIAL
 
 
 @dataclass(frozen=True)
@@ -372,13 +419,15 @@ class Scene:
 
         Mappings merge key by key; any other value (lists included) replaces. An
         ``particles.explicit`` mapping replaces the explicit block as a whole, because its
-        arrays must agree in length.
+        arrays must agree in length, and so does a ``contact.tangential`` mapping, whose
+        fields are over its own preset (granular unless it names one), not this scene's.
         """
         if not isinstance(overrides, Mapping):
             raise SceneError(f"scene overrides = {_show(overrides)} are not allowed: "
                              "overrides must be a mapping")
         return Scene.from_mapping(deep_merge(self.to_mapping(), overrides,
-                                             replace=(("particles", "explicit"),)))
+                                             replace=(("particles", "explicit"),
+                                                      ("contact", "tangential"))))
 
 
 # ----------------------------------------------------------------- schema, errors
@@ -534,7 +583,8 @@ def _build(d: dict) -> Scene:
             explicit=None if p["explicit"] is None else _explicit(p["explicit"]),
         ),
         material=Material(**{key: float(v) for key, v in m.items()}),
-        contact=Contact(**{key: float(v) for key, v in c.items()}),
+        contact=Contact(**{key: float(v) for key, v in c.items() if key != "tangential"},
+                        tangential=_tangential(c["tangential"])),
         box=Box(tuple(map(_opt, b["lower"])), tuple(map(_opt, b["upper"])), tuple(b["walls"])),
         wall_material=_wall_material(d["wall_material"]),
         gravity=tuple(map(float, d["gravity"])),
@@ -562,6 +612,33 @@ def _build(d: dict) -> Scene:
                       float(d["engine"]["stiffness_tolerance"]),
                       float(d["engine"]["wall_stiffness_tolerance"])),
     )
+
+
+def _tangential(value: str | dict) -> Tangential:
+    """The :class:`Tangential` of a schema-valid ``contact.tangential``: a preset's fields,
+    with those a mapping gives beside its ``preset`` (default granular) over them; a
+    combination that means nothing is refused naming the key."""
+    where = "contact.tangential"
+    if isinstance(value, str):
+        return TANGENTIAL_PRESETS[value]
+    given = {k: v for k, v in value.items() if k != "preset"}
+    base = TANGENTIAL_PRESETS[value.get("preset", "granular")]
+    if "stiffness_ratio" in given and given["stiffness_ratio"] is not None:
+        given["stiffness_ratio"] = float(given["stiffness_ratio"])
+    t = Tangential(**{**{f.name: getattr(base, f.name) for f in fields(base)}, **given})
+    if t.stiffness == "ratio" and t.stiffness_ratio is None:
+        raise _fail(f"{where}.stiffness", t.stiffness,
+                    f"stiffness: ratio needs {where}.stiffness_ratio (k_t over the normal "
+                    "secant stiffness, a number > 0)")
+    if t.stiffness != "ratio" and t.stiffness_ratio is not None:
+        raise _fail(f"{where}.stiffness_ratio", t.stiffness_ratio,
+                    f"a stiffness ratio is only taken with {where}.stiffness: ratio (it is "
+                    f"{t.stiffness!r}); leave it out or set stiffness: ratio")
+    if t.rescale == "total" and not t.dashpot_in_cap:
+        raise _fail(f"{where}.rescale", t.rescale,
+                    f"with {where}.dashpot_in_cap: false the dashpot has no part in the capped "
+                    "force, so the spring alone is held at the cap: use rescale: spring")
+    return t
 
 
 def _wall_material(d: dict) -> WallMaterial:
@@ -659,6 +736,14 @@ def _check(scene: Scene) -> None:
         raise _fail("integrator.scheme", scene.integrator.scheme,
                     "engine.name = lammps integrates with velocity Verlet (LAMMPS has no "
                     "Gear predictor-corrector): set integrator.scheme: verlet")
+    t = scene.contact.tangential
+    if scene.engine.name == "lammps" and t not in LAMMPS_TANGENTIAL:
+        raise _fail("contact.tangential", t.preset or _jsonable(t),
+                    "engine.name = lammps runs the tangential law as pair_style granular's "
+                    "tangential mindlin, which caps spring + dashpot at mu |F_n^e + F_n^v| and "
+                    "keeps them there while sliding (the preset lammps), or as this project's "
+                    "default law mapped onto it (docs/lammps.md); LAMMPS has no other variant "
+                    "of these: use contact.tangential: lammps or granular")
 
 
 def _check_wall_material(scene: Scene) -> None:

@@ -22,6 +22,9 @@ $defs:
   wall_label:
     enum: [x_min, x_max, y_min, y_max, z_min, z_max]
     default: null
+  tangential_preset:
+    description: a tangential preset must be granular (this project's law), lammps (LAMMPS' tangential mindlin), liggghts (LIGGGHTS' tangential_model history) or yade (YADE's Law2_ScGeom_ViscElPhys_Basic)
+    enum: [granular, lammps, liggghts, yade]
 
 properties:
   name:
@@ -154,6 +157,39 @@ properties:
         type: number
         minimum: 0
         default: 10.0
+      tangential:
+        # the variants of the tangential law (docs/physics.md, "Tangential law variants"); a
+        # preset expands into the fields, and fields given beside a preset override it. The
+        # default (granular, this project's law) is left out of the stages' parameters, so
+        # that dataset ids made before the key existed stay (granular.pipeline.params)
+        description: the tangential law must be a preset (granular, lammps, liggghts, yade) or a mapping of preset, cap, dashpot_in_cap, history, rescale, stiffness, stiffness_ratio
+        default: granular
+        anyOf:
+          - $ref: "#/$defs/tangential_preset"
+          - type: object
+            additionalProperties: false
+            properties:
+              preset:
+                $ref: "#/$defs/tangential_preset"
+              cap:
+                description: the Coulomb cap's normal force must be total (|F_n^e + F_n^v|), elastic (|F_n^e|) or repulsive (max(F_n^e + F_n^v, 0))
+                enum: [total, elastic, repulsive]
+              dashpot_in_cap:
+                description: dashpot_in_cap must be true (the spring + dashpot sum is capped) or false (the spring alone is compared with the cap; the dashpot acts only while sticking)
+                type: boolean
+              history:
+                description: the history's turn into the tangent plane must be rotate_keep_length (projected, its length kept, then advanced) or project (advanced, then projected)
+                enum: [rotate_keep_length, project]
+              rescale:
+                description: the history while sliding must be rescaled so that the spring alone is at the cap (spring) or so that spring + dashpot are (total)
+                enum: [spring, total]
+              stiffness:
+                description: the tangential stiffness must be mindlin (k_t = kt sqrt(R_ij h) from the shear modulus) or ratio (k_t = stiffness_ratio times the normal secant stiffness F_n^e/h)
+                enum: [mindlin, ratio]
+              stiffness_ratio:
+                description: the ratio k_t/k_n must be a number > 0 (with stiffness ratio), or null
+                type: [number, "null"]
+                exclusiveMinimum: 0
 
   box:
     description: the box section must be a mapping

@@ -5,16 +5,19 @@ stages that use it."""
 
 from ..io.provenance import code
 from ..lammps import version as lammps_version
-from ..model.scene import DEFAULT_ENGINE, Scene
+from ..model.scene import DEFAULT_ENGINE, DEFAULT_TANGENTIAL, Scene
 from .registry import STAGE_CODE, STAGE_SECTIONS
 
 
 def parameters(scene, stage, **extra):
     """The parameters of ``stage`` taken from ``scene`` (a JSON-able dict). The ``engine``
     section counts only when it is not this project's engine
-    (:data:`granular.model.scene.DEFAULT_ENGINE`), so that ids made before it existed stay;
-    a lammps run's adds LAMMPS' version."""
+    (:data:`granular.model.scene.DEFAULT_ENGINE`), and ``contact.tangential`` only when it is
+    not this project's tangential law (:data:`granular.model.scene.DEFAULT_TANGENTIAL`), so
+    that ids made before they existed stay; a lammps run's adds LAMMPS' version."""
     m = scene.to_mapping()
+    if scene.contact.tangential == DEFAULT_TANGENTIAL:
+        del m["contact"]["tangential"]
     p = {k: m[k] for k in STAGE_SECTIONS[stage]
          if not (k == "engine" and scene.engine == DEFAULT_ENGINE)}
     if "engine" in p and scene.engine.name == "lammps":
