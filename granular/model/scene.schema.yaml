@@ -170,6 +170,7 @@ properties:
             additionalProperties: false
             properties:
               preset:
+                description: a tangential preset must be granular, lammps, liggghts or yade
                 $ref: "#/$defs/tangential_preset"
               cap:
                 description: the Coulomb cap's normal force must be total (|F_n^e + F_n^v|), elastic (|F_n^e|) or repulsive (max(F_n^e + F_n^v, 0))

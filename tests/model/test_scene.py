@@ -22,7 +22,11 @@ PAPER = {
                   "cell_size": 0.1, "max_speed": 0.3, "seed": 1, "explicit": None},
     "material": {"density": 500.0, "youngs_modulus": 0.3e6, "poisson_ratio": 0.30,
                  "shear_modulus": 0.11e6},
-    "contact": {"alpha": 1.0, "friction": 0.0, "damping_normal": 60.0, "damping_tangential": 10.0},
+    "contact": {"alpha": 1.0, "friction": 0.0, "damping_normal": 60.0, "damping_tangential": 10.0,
+                # this project's tangential law (left out of the stages' parameters)
+                "tangential": {"cap": "total", "dashpot_in_cap": True,
+                               "history": "rotate_keep_length", "rescale": "spring",
+                               "stiffness": "mindlin", "stiffness_ratio": None}},
     "box": {"lower": [0.0, 0.0, 0.0], "upper": [0.7, 0.6, None],
             "walls": ["x_min", "x_max", "y_min", "y_max", "z_min"]},
     "wall_material": {"youngs_modulus": None, "poisson_ratio": None, "shear_modulus": None,
@@ -321,7 +325,7 @@ def test_schema_is_strict_and_works_with_a_plain_validator():
 
     walk(schema)
     # (the six walls of wall_material.per_wall share one mapping, a YAML alias)
-    assert len({id(o) for o in objects}) == 15
+    assert len({id(o) for o in objects}) == 16          # (contact.tangential's mapping too)
     assert all(o.get("additionalProperties") is False for o in objects)
     assert all("description" in sub for o in objects for sub in o["properties"].values())
     plain = jsonschema.Draft202012Validator(schema)  # what the Snakemake workflow uses
@@ -346,7 +350,8 @@ def _leaves(node, path=()):
         yield path
 
 
-LEAVES = list(_leaves(DEFAULT))
+# (contact.tangential's fields: its refusals are tests/engine/test_tangential_variants.py's)
+LEAVES = [p for p in _leaves(DEFAULT) if p[:2] != ("contact", "tangential")]
 NULLABLE = {("particles", "total_mass"), ("particles", "explicit"), ("box", "upper", 2),
             ("integrator", "max_impact_velocity"), ("integrator", "skin"),
             ("checkpoint", "interval"), ("integrator", "dt_fraction"), ("guard", "max_energy_jump"),
