@@ -67,3 +67,4 @@ studies:
   janssen: {side: 0.15, heights: [1, 2], wall_friction: [0.3], max_time: 5.0}
   deep_column: {enabled: false}
   engines: {seeds: 2}
+  wall_share: {seeds: 2}

@@ -11,7 +11,7 @@ datasets has no bare key, only one ``section:name`` key per meaning; a writer na
 section (``dataset="field"``) and :func:`entry` looks up ``section:name`` first, then
 ``name``. The sections are ``state``, ``settle``, ``compaction``, ``trajectory``,
 ``spheres``, ``field``, ``sweep``, ``paper``, ``ensemble``, ``sensitivity``, ``analytic``,
-``stability``, ``janssen``, ``engines`` and ``structure``. The dims are
+``stability``, ``janssen``, ``engines``, ``wall_share`` and ``structure``. The dims are
 those of the first dataset that has the variable; a dataset that stacks it along another
 dimension (trajectory frames over ``time``, study rows over ``run``) passes its own dims.
 """
@@ -278,6 +278,26 @@ VARIABLES = {
                         "seeds, in standard deviations of its ensemble"),
     "difference_se": Entry(("engine", "scene", "quantity"), "1",
                            "standard error of the difference"),
+
+    # -- wall_share: studies/wall_share.nc, the frictional table scenes over variants of the
+    #    tangential law (contact.tangential) and their differences from this project's law
+    "tangential": Entry(("tangential",), "",
+                        "variant of the tangential law (granular: this project's, the "
+                        "scene's own members)"),
+    "tangential_law": Entry(("tangential",), "", "the variant's contact.tangential fields"),
+    "wall_share:scene": Entry(("scene",), "", "scene the variants ran"),
+    "wall_share:seed": Entry(("seed",), "1", "generator seed of the run"),
+    "wall_share:quantity": Entry(("quantity",), "", "quantity compared"),
+    **{f"wall_share:{q.name}": Entry(("tangential", "scene", "seed"), q.units, q.long_name)
+       for q in QUANTITIES},
+    "wall_share:difference": Entry(("tangential", "scene", "quantity"), "1",
+                                   "mean paired difference from this project's law over the "
+                                   "same seeds, in standard deviations of its ensemble"),
+    "wall_share:difference_se": Entry(("tangential", "scene", "quantity"), "1",
+                                      "standard error of the difference"),
+    "wall_share:paper": Entry(("scene", "quantity"), "",
+                              "the paper's value of the quantity for the scene's case (NaN "
+                              "where it gives none)"),
 
     # -- structure: a settled packing's structure (structure.nc beside settled.nc,
     #    granular.analysis.structure) and the structure study over the table's ensembles

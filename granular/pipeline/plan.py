@@ -70,6 +70,7 @@ class Plan:
     study_scenes: list = field(default_factory=list)
     sensitivity: object = None
     engines: object = None
+    wall_share: object = None
     imports: dict = field(default_factory=dict)
     owners: dict = field(default_factory=dict)
     _memo: dict = field(default_factory=dict, repr=False)
@@ -133,6 +134,7 @@ class Plan:
               "study-sensitivity": self.sensitivity is not None,
               "study-engines": self.engines is not None,
               "study-structure": studies["structure"]["enabled"] and bool(self.table),
+              "study-wall-share": bool(self.wall_share and self.wall_share.scenes),
               "study-janssen-columns": studies["janssen"]["enabled"],
               "study-janssen": studies["janssen"]["enabled"],
               "paper-reference": bool(self.table), "stress-table": bool(self.table)}
@@ -237,8 +239,12 @@ class Plan:
         (``paper_mu0``, ``ensembles``, ``sweeps``, ...). Listing every scene instead makes
         regular expressions that Snakemake compiles hundreds of times, a third of a dry
         run; the input functions refuse a scene the plan does not have."""
-        tops = sorted({re.escape(key.split("/")[0]) for key in self.scenes})
-        return f"(?:{'|'.join(tops)})(?:/[^/]+)*" if tops else "NONE"
+        own = sorted({re.escape(k) for k in self.scenes if "/" not in k})
+        deep = sorted({re.escape(k.split("/")[0]) for k in self.scenes if "/" in k})
+        # a top folder that is no scene itself (studies/) holds scenes only below it
+        parts = ([f"(?:{'|'.join(own)})(?:/[^/]+)*"] if own else []) + (
+            [f"(?:{'|'.join(deep)})(?:/[^/]+)+"] if deep else [])
+        return "|".join(parts) if parts else "NONE"
 
     def code(self, key):
         """The code fingerprint of stage ``key`` (``figure:<function>`` for a figure), once a
@@ -278,6 +284,22 @@ class Engines:
     seeds: int
     dt: float
     members: dict = field(default_factory=dict)
+
+
+@dataclass
+class WallShare:
+    """The wall-share study's runs: ``scenes`` (the frictional named scenes), ``seeds`` (the
+    first seeds of their ensembles each variant runs), ``variants`` (label -> its
+    ``contact.tangential``) and ``members`` (label -> scene -> ``{seed: key}``), the label
+    :data:`WALL_SHARE_REFERENCE` the scenes' own members (this project's law)."""
+    scenes: list
+    seeds: int
+    variants: dict
+    members: dict = field(default_factory=dict)
+
+
+WALL_SHARE_REFERENCE = "granular"
+"""The wall-share study's label of the scenes' own law, which the variants are compared with."""
 
 
 def engine_label(ranks):
@@ -413,6 +435,42 @@ def _engines(p, config):
     return study
 
 
+def _wall_share(p, config):
+    """The :class:`WallShare` of ``studies.wall_share``, its variant scenes added to
+    ``p.scenes``; None when the studies or the study are off, or no scene has friction."""
+    spec, names = _study_spec(p, config, "wall_share")
+    if spec is None:
+        return None
+    if spec["scenes"] is None:
+        names = [n for n in names if p.scenes[n].frictional]
+    if WALL_SHARE_REFERENCE in spec["variants"]:
+        raise ConfigError(f"config key 'studies.wall_share.variants.{WALL_SHARE_REFERENCE}' "
+                          f"is not allowed: the name {WALL_SHARE_REFERENCE!r} is the scenes' "
+                          "own members, which every variant is compared with")
+    study = WallShare(list(names), spec["seeds"], dict(spec["variants"]))
+    study.members[WALL_SHARE_REFERENCE] = {}
+    for name in names:
+        have = len(p.members[name])
+        if have < spec["seeds"]:
+            raise ConfigError(
+                f"config key 'studies.wall_share.seeds' = {spec['seeds']} is not allowed "
+                f"with scenes.{name}.seeds = {have}: the variants run the first seeds of "
+                "the scene's ensemble, which is their reference")
+        study.members[WALL_SHARE_REFERENCE][name] = dict(
+            list(p.members[name].items())[:spec["seeds"]])
+    for v, law in study.variants.items():
+        study.members[v] = {}
+        for name in names:
+            varied = _scene(f"studies.wall_share.variants.{v}",
+                            {"contact": {"tangential": law}}, p.scenes[name])
+            study.members[v][name] = {}
+            for seed in study.members[WALL_SHARE_REFERENCE][name]:
+                key = f"studies/wall_share/{v}/{name}/s{seed}"
+                p.scenes[key] = _reseeded(varied, seed, f"{name}_{v}_s{seed}")
+                study.members[v][name][seed] = key
+    return study
+
+
 def _scene(where, mapping, base=None):
     try:
         return base.updated(mapping) if base is not None else Scene.from_mapping(mapping)
@@ -482,6 +540,7 @@ def plan(config, figures=None):
     _check_names("studies.compaction.scenes", p.study_scenes, p.scenes)
     p.sensitivity = _sensitivity(p, config)
     p.engines = _engines(p, config)
+    p.wall_share = _wall_share(p, config)
     _assign_owners(p, config)
     return p
 
@@ -533,6 +592,14 @@ def _engine_runs(p):
             for n, seeds in by_scene.items() for seed, key in seeds.items()]
 
 
+def _wall_share_runs(p):
+    """The wall-share study's runs ``[label, scene, seed, key]``, the scenes' own first."""
+    if p.wall_share is None:
+        return []
+    return [[v, n, seed, key] for v, by_scene in p.wall_share.members.items()
+            for n, seeds in by_scene.items() for seed, key in seeds.items()]
+
+
 def _table_files(p, file="compaction"):
     """The ``file`` of every member of the table's scenes, scene by scene, seed by seed."""
     return [p.scene_file(k, file) for n in p.table for k in p.members[n].values()]
@@ -565,6 +632,9 @@ _INPUTS = {
     "study-engines": lambda p: {
         "compaction": [p.scene_file(key, "compaction") for *_, key in _engine_runs(p)]},
     "study-structure": lambda p: {f: _table_files(p, f) for f in ("structure", "compaction")},
+    "study-wall-share": lambda p: {
+        "compaction": [p.scene_file(key, "compaction") for *_, key in _wall_share_runs(p)],
+        "reference": p.path("paper-reference")},
     "study-janssen": lambda p: {"columns": [
         p.path("study-janssen-columns", wall_friction=f"{mu:g}")
         for mu in p.config["studies"]["janssen"]["wall_friction"]]},
@@ -591,6 +661,13 @@ _DERIVED = {
         "radii": p.sensitivity.radii if p.sensitivity else [],
         "seeds": p.sensitivity.seeds if p.sensitivity else 0}),
     "study-engines": (("runs",), lambda p: {"runs": [run[:3] for run in _engine_runs(p)]}),
+    "study-wall-share": (("runs", "cases", "laws"), lambda p: {
+        "runs": [run[:3] for run in _wall_share_runs(p)],
+        "cases": {n: p.config["scenes"][n].get("reference") for n in
+                  (p.wall_share.scenes if p.wall_share else [])},
+        "laws": {v: ", ".join(f"{k}: {x}" for k, x in vars(p.scenes[key].contact.tangential)
+                              .items() if x is not None)
+                 for v, _, _, key in _wall_share_runs(p)}}),
     "study-structure": (("members",), lambda p: {"members": [
         [n, seed] for n in p.table for seed in p.members[n]]}),
     "import-state": (("kind", "dt"), lambda p, scene: {

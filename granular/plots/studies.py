@@ -286,15 +286,20 @@ ENGINE_QUANTITIES = ("eq1_xx", "eq1_yy", "eq1_zz", "eq2_zz", "vertical_strain",
 """The table quantities the engines figure shows."""
 
 
-def engines(ds, out):
-    """The engines study (``engines.nc``): per scene (rows) and quantity (columns) each
-    engine's members as dots and their mean ± std, in the quantity's display unit; the title
-    of a panel gives each other engine's paired difference in standard deviations. Writes the
-    PNG ``out``."""
-    quantities = [q for q in QUANTITIES if q.name in ENGINE_QUANTITIES]
-    engines_ = list(ds["engine"].values.astype(str))
+WALL_SHARE_QUANTITIES = ("lateral_weight_fraction", "eq1_xx", "eq1_yy", "eq1_zz", "eq2_zz",
+                         "vertical_strain")
+"""The table quantities the wall-share figure shows."""
+
+
+def _labelled(ds, out, dim, shown):
+    """Per scene (rows) and quantity of ``shown`` (columns) the members of each label of
+    ``dim`` as dots and their mean ± std, in the quantity's display unit; the title of a panel
+    gives each other label's paired difference in standard deviations (``difference``), and
+    a dashed line the paper's value where the dataset has one (``paper``). Writes ``out``."""
+    quantities = [q for q in QUANTITIES if q.name in shown]
+    labels = list(ds[dim].values.astype(str))
     scenes = list(ds["scene"].values.astype(str))
-    colours = {e: f"C{k}" for k, e in enumerate(engines_)}
+    colours = {e: f"C{k}" for k, e in enumerate(labels)}
     with plt.rc_context(F.STYLE):
         fig, axes = plt.subplots(len(scenes), len(quantities), squeeze=False,
                                  figsize=(1.25 * len(quantities) + 0.6, 1.7 * len(scenes) + 0.5),
@@ -303,20 +308,24 @@ def engines(ds, out):
             for r, scene in enumerate(scenes):
                 for c, q in enumerate(quantities):
                     ax = axes[r, c]
-                    for k, e in enumerate(engines_):
-                        v = ds[q.name].sel(engine=e, scene=scene).values * q.scale
+                    for k, e in enumerate(labels):
+                        v = ds[q.name].sel({dim: e, "scene": scene}).values * q.scale
                         s = summary(v / q.scale)
                         ax.plot(np.full(len(v), k) + np.linspace(-0.12, 0.12, len(v)), v, ".",
                                 color=colours[e], ms=2.5, alpha=0.7)
                         if s["n"]:
                             ax.errorbar(k + 0.3, s["mean"] * q.scale, s["std"] * q.scale,
                                         fmt="o", color=colours[e], ms=3, capsize=2, lw=0.8)
+                    if "paper" in ds:
+                        paper = float(ds["paper"].sel(scene=scene, quantity=q.name))
+                        if np.isfinite(paper):
+                            ax.axhline(paper * q.scale, color="k", ls="--", lw=0.6)
                     d = ds["difference"].sel(scene=scene, quantity=q.name).values[1:]
                     ax.set_title(f"{q.symbol}\n" + " ".join(f"{x:+.1f}σ" for x in d),
                                  fontsize=5.5)
-                    ax.set_xticks(range(len(engines_)), engines_ if r == len(scenes) - 1
+                    ax.set_xticks(range(len(labels)), labels if r == len(scenes) - 1
                                   else [], rotation=45, ha="right", fontsize=5)
-                    ax.set_xlim(-0.5, len(engines_) - 0.3)
+                    ax.set_xlim(-0.5, len(labels) - 0.3)
                     ax.tick_params(labelsize=5)
                     if c == 0:
                         ax.set_ylabel(f"{scene}\n({q.unit})" if q.unit else scene, fontsize=6)
@@ -325,6 +334,22 @@ def engines(ds, out):
             F._save(fig, out, F._sources(ds))
         finally:
             plt.close(fig)
+
+
+def engines(ds, out):
+    """The engines study (``engines.nc``): per scene (rows) and quantity (columns) each
+    engine's members as dots and their mean ± std, in the quantity's display unit; the title
+    of a panel gives each other engine's paired difference in standard deviations. Writes the
+    PNG ``out``."""
+    _labelled(ds, out, "engine", ENGINE_QUANTITIES)
+
+
+def wall_share(ds, out):
+    """The wall-share study (``wall_share.nc``): per scene and quantity each variant of the
+    tangential law's members as dots and their mean ± std, the paper's value dashed; the
+    title of a panel gives each variant's paired difference from this project's law in
+    standard deviations. Writes the PNG ``out``."""
+    _labelled(ds, out, "tangential", WALL_SHARE_QUANTITIES)
 
 
 STRUCTURE_MEASURES = (("q6_global", "global $Q_6$"), ("crystal_fraction", "crystal-like fraction"),

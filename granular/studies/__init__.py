@@ -1,4 +1,4 @@
-"""Six studies of the engine and of the paper's results:
+"""Eight studies of the engine and of the paper's results:
 
 - :mod:`granular.studies.error_vs_runtime`  error against run time of the two integrators
 - :mod:`granular.studies.stability`         the stability suite on stiff and extreme scenes
@@ -9,6 +9,8 @@
 - :mod:`granular.studies.janssen`           Janssen's columns: walls of their own friction
 - :mod:`granular.studies.structure`         the structure of the table's packings (order,
   coordination, wall layering) against their stresses
+- :mod:`granular.studies.wall_share`        the frictional table scene over the variants of
+  the tangential law: what sets the lateral walls' share of the weight
 - :mod:`granular.studies.scenes`            the hand-placed scenes the studies share
 
 Each writes its results as project datasets (:func:`granular.io.datasets.write`, with

@@ -288,9 +288,18 @@ def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
     # scene, from their members' grids (Verlet: nothing else to share)
     engines = base["studies"].get("engines", {})
     engine_runs = (1 + len(engines.get("ranks", [1]))) * len(run) * engines.get("seeds", 4)
+    # the wall-share study: each variant of the tangential law runs the first seeds of each
+    # frictional table scene (the law is a contact key: it generates its grid again)
+    schema = yaml.safe_load((ROOT / "workflow" / "schemas" / "config.schema.yaml").read_text())
+    defaults = {k: v["default"] for k, v in schema["properties"]["studies"]["properties"]
+                ["wall_share"]["properties"].items() if "default" in v}
+    wall = {**defaults, **base["studies"].get("wall_share", {})}
+    frictional = sum(1 for n in run if base["scenes"][n]["scene"]["contact"]["friction"] > 0)
+    wall_runs = len(wall["variants"]) * frictional * wall["seeds"]
     made = sum(members.values()) + n_cases - shared
-    expected = {"generate": made + regenerated, "settle": made + resettled + engine_runs,
-                "compact": made + resettled + engine_runs, "spheres": len(run),
+    expected = {"generate": made + regenerated + wall_runs,
+                "settle": made + resettled + engine_runs + wall_runs,
+                "compact": made + resettled + engine_runs + wall_runs, "spheres": len(run),
                 "field": len(run),
                 "figure": len(figures) * len(run), "vtp": len(run),
                 "sweep_summary": len(sweeps), "sweep_figures": len(sweeps),
@@ -299,6 +308,7 @@ def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
                 "study_stability_cases": 1, "study_deep_column": 1, "study_stability": 1,
                 "study_sensitivity": 1, "study_engines": 1,
                 "structure": sum(members.values()), "study_structure": 1,
+                "study_wall_share": 1,
                 "study_janssen_columns": len(base["studies"]["janssen"]["wall_friction"]),
                 "study_janssen": 1}
     assert counts == expected

@@ -92,6 +92,21 @@ rule study_structure:
         "../scripts/study_structure.py"
 
 
+rule study_wall_share:
+    input:
+        unpack(inputs("study-wall-share")),
+    output:
+        **outputs("study-wall-share"),
+    log:
+        log_of("study-wall-share"),
+    benchmark:
+        benchmark_of("study-wall-share")
+    params:
+        **params("study-wall-share"),
+    script:
+        "../scripts/study_wall_share.py"
+
+
 rule study_janssen_columns:
     output:
         **outputs("study-janssen-columns"),

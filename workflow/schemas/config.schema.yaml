@@ -221,6 +221,21 @@ properties:
             items: {type: integer, minimum: 1}
             default: [1]
             description: the MPI rank counts LAMMPS runs the members on (each a column of the study)
+      wall_share:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: the frictional table scenes over variants of the tangential law, what sets the lateral walls' share of the weight (results/studies/wall_share.*)
+        properties:
+          enabled: {type: boolean, default: true, description: run the wall-share study}
+          scenes: {type: [array, "null"], items: {type: string}, default: null, description: scenes the variants run (null = the table's scenes with friction)}
+          seeds: {type: integer, minimum: 2, default: 4, description: the first seeds of each scene's ensemble that each variant runs}
+          variants:
+            type: object
+            default: {lammps: lammps, liggghts: liggghts, yade: yade, kt_ratio_0.286: {stiffness: ratio, stiffness_ratio: 0.2857142857142857}}
+            propertyNames: {pattern: "^[A-Za-z0-9_.-]+$"}
+            additionalProperties: {type: [string, object]}
+            description: "name (a folder name) -> its contact.tangential: a preset or a mapping (granular/model/scene.schema.yaml)"
       structure:
         type: object
         default: {}
