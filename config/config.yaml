@@ -61,7 +61,8 @@ analysis:
 # what the paper leaves open, each variant on the first `seeds` of the table scenes' ensembles:
 # the box at the same area, the settling threshold (judged on the translational energy, as
 # LIGGGHTS' compute ke, since a caged frictional particle may keep spinning), and the
-# representative spheres' radius
+# representative spheres' radius; the box fit (studies.box_fit: its grid of boxes is the
+# schema's default) runs the table scenes in boxes about this one and fits the paper's
 studies:
   sensitivity:
     seeds: 4

@@ -11,7 +11,7 @@ datasets has no bare key, only one ``section:name`` key per meaning; a writer na
 section (``dataset="field"``) and :func:`entry` looks up ``section:name`` first, then
 ``name``. The sections are ``state``, ``settle``, ``compaction``, ``trajectory``,
 ``spheres``, ``field``, ``sweep``, ``paper``, ``ensemble``, ``sensitivity``, ``analytic``,
-``stability``, ``janssen``, ``engines`` and ``structure``. The dims are
+``stability``, ``janssen``, ``engines``, ``structure`` and ``box_fit``. The dims are
 those of the first dataset that has the variable; a dataset that stacks it along another
 dimension (trajectory frames over ``time``, study rows over ``run``) passes its own dims.
 """
@@ -278,6 +278,76 @@ VARIABLES = {
                         "seeds, in standard deviations of its ensemble"),
     "difference_se": Entry(("engine", "scene", "quantity"), "1",
                            "standard error of the difference"),
+
+    # -- box_fit: studies/box_fit.nc, the members' quantities per box, the models over the
+    #    box (per observable: a scene's quantity the paper gives) and the fitted box
+    "box": Entry(("box",), "", "box of the members: Lx x Ly (m)"),
+    "box_fit:scene": Entry(("scene",), "", "scene run in every box"),
+    "box_fit:seed": Entry(("seed",), "1", "generator seed of the member"),
+    "box_fit:quantity": Entry(("quantity",), "", "quantity fitted"),
+    "quantity_b": Entry(("quantity_b",), "", "quantity fitted (second index)"),
+    **{f"box_fit:{q.name}": Entry(("box", "scene", "seed"), q.units, q.long_name)
+       for q in QUANTITIES},
+    "box_lx": Entry(("box",), "m", "box side along x"),
+    "box_ly": Entry(("box",), "m", "box side along y"),
+    "box_area": Entry(("box",), "m2", "box floor area Lx Ly"),
+    "box_aspect": Entry(("box",), "1", "box aspect Lx/Ly"),
+    "box_today": Entry(("box",), "1", "1 for the scenes' own box (today's)"),
+    "observable": Entry(("observable",), "", "scene:quantity fitted against the paper"),
+    "observable_scene": Entry(("observable",), "", "scene of the observable"),
+    "observable_quantity": Entry(("observable",), "", "quantity of the observable"),
+    "box_fit:paper": Entry(("observable",), "1", "the paper's value (SI units of the quantity)"),
+    "coefficient": Entry(("coefficient",), "",
+                         "term of the model: intercept, ln(A/A_0), ln(a/a_0)"),
+    "coefficient_b": Entry(("coefficient_b",), "", "term of the model (second index)"),
+    "coefficient_value": Entry(("observable", "coefficient"), "1",
+                               "least-squares coefficient of the members' model (SI units "
+                               "of the quantity)"),
+    "coefficient_cov": Entry(("observable", "coefficient", "coefficient_b"), "1",
+                             "covariance of the coefficients"),
+    "member_spread": Entry(("observable",), "1",
+                           "standard deviation of the members about the model (one packing's "
+                           "spread, SI units of the quantity)"),
+    "model_dof": Entry(("observable",), "1", "degrees of freedom of the members' model"),
+    "lack_of_fit": Entry(("observable",), "1",
+                         "chi2 of the boxes' means about the model, in their standard errors"),
+    "lack_of_fit_dof": Entry(("observable",), "1", "degrees of freedom of lack_of_fit"),
+    "at": Entry(("at",), "", "box the models are evaluated at: today's or the fitted"),
+    "prediction": Entry(("observable", "at"), "1", "the model's mean (SI units of the quantity)"),
+    "prediction_se": Entry(("observable", "at"), "1", "standard error of the model's mean"),
+    "spread_at": Entry(("observable", "at"), "1",
+                       "s_k: one packing's spread and the model's error in quadrature"),
+    "residual": Entry(("observable", "at"), "1", "(model - paper)/s_k"),
+    "parameter": Entry(("parameter",), "", "fitted parameter: ln(A/A_0), ln(a/a_0)"),
+    "parameter_b": Entry(("parameter_b",), "", "fitted parameter (second index)"),
+    "fit_theta": Entry(("parameter",), "1", "the fitted box relative to today's"),
+    "fit_cov": Entry(("parameter", "parameter_b"), "1",
+                     "Gauss-Newton covariance of the fitted parameters"),
+    "chi2_min": Entry((), "1", "chi2 of the observables at the fitted box"),
+    "chi2_today": Entry((), "1", "chi2 of the observables at today's box"),
+    "delta_chi2": Entry((), "1", "chi2 at today's box minus the least"),
+    "fit_dof": Entry((), "1", "degrees of freedom of the fit: observables - 2"),
+    "p_value": Entry((), "1", "chance of a chi2 at least chi2_min for fit_dof"),
+    "scale_factor": Entry((), "1", "sqrt(max(1, chi2_min/fit_dof))"),
+    "fitted_area": Entry((), "m2", "fitted box floor area"),
+    "fitted_area_se": Entry((), "m2", "standard error of the fitted area"),
+    "fitted_aspect": Entry((), "1", "fitted box aspect Lx/Ly"),
+    "fitted_aspect_se": Entry((), "1", "standard error of the fitted aspect"),
+    "fitted_lx": Entry((), "m", "fitted box side along x"),
+    "fitted_lx_se": Entry((), "m", "standard error of the fitted Lx"),
+    "fitted_ly": Entry((), "m", "fitted box side along y"),
+    "fitted_ly_se": Entry((), "m", "standard error of the fitted Ly"),
+    "inside_grid": Entry((), "1", "1 when the fitted box lies within the grid's areas and "
+                                  "aspects"),
+    "clear": Entry((), "1", "1 when the evidence for the fitted box is clear"),
+    "verdict_reasons": Entry((), "", "why the evidence is not clear (empty when it is)"),
+    "today_area": Entry((), "m2", "today's box floor area A_0"),
+    "today_aspect": Entry((), "1", "today's box aspect a_0"),
+    "map_area": Entry(("map_area",), "m2", "area of the chi2 map"),
+    "map_aspect": Entry(("map_aspect",), "1", "aspect of the chi2 map"),
+    "chi2_map": Entry(("map_area", "map_aspect"), "1", "chi2 of the observables over boxes"),
+    "residual_correlation": Entry(("scene", "quantity", "quantity_b"), "1",
+                                  "correlation of the members' residuals about the models"),
 
     # -- structure: a settled packing's structure (structure.nc beside settled.nc,
     #    granular.analysis.structure) and the structure study over the table's ensembles

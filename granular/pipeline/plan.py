@@ -18,7 +18,9 @@ and the next n - 1 seeds (:func:`member_key`), which differ in nothing else. The
 sensitivity study (``studies.sensitivity``) adds, per variant, scene and seed, a scene with
 the variant's overrides (``studies/sensitivity/{variant}/{scene}/s{seed}``); the engines
 study (``studies.engines``), per engine, scene and seed, a velocity-Verlet member
-(``studies/engines/{engine}/{scene}/s{seed}``).
+(``studies/engines/{engine}/{scene}/s{seed}``); the box fit (``studies.box_fit``), per box
+other than the scenes' own, scene and seed, a member in that box
+(``studies/box_fit/{box}/{scene}/s{seed}``, ``{box}`` its sides ``LxxLy``).
 
 Memory is not checked here: the machine that plans (a cluster's login node) need not be the
 one that runs. A job checks its own scene against its own memory when it starts
@@ -54,7 +56,7 @@ class Plan:
     sweep to its cases ``(key, friction, count, seed)``, ``table`` the scenes of the run the
     paper's table compares, ``study_scenes`` the scenes the compaction study runs,
     ``sensitivity`` the sensitivity study's (:class:`Sensitivity`, or None when it does not
-    run); ``config`` the validated config and ``figures`` the figure table
+    run), ``engines`` and ``box_fit`` likewise (:class:`Engines`, :class:`BoxFit`); ``config`` the validated config and ``figures`` the figure table
     (``workflow/data/figures.yaml``: name -> input, function, caption).
 
     The jobs of the run (:meth:`jobs`), their inputs (:meth:`inputs`) and ``params:``
@@ -70,6 +72,7 @@ class Plan:
     study_scenes: list = field(default_factory=list)
     sensitivity: object = None
     engines: object = None
+    box_fit: object = None
     imports: dict = field(default_factory=dict)
     owners: dict = field(default_factory=dict)
     _memo: dict = field(default_factory=dict, repr=False)
@@ -132,6 +135,7 @@ class Plan:
               "study-deep-column": studies["deep_column"]["enabled"],
               "study-sensitivity": self.sensitivity is not None,
               "study-engines": self.engines is not None,
+              "study-box-fit": self.box_fit is not None,
               "study-structure": studies["structure"]["enabled"] and bool(self.table),
               "study-janssen-columns": studies["janssen"]["enabled"],
               "study-janssen": studies["janssen"]["enabled"],
@@ -280,6 +284,26 @@ class Engines:
     members: dict = field(default_factory=dict)
 
 
+@dataclass
+class BoxFit:
+    """The box fit's runs: ``members`` (box label -> scene -> ``{seed: key}``) of each scene's
+    first ``seeds`` seeds in each box of ``boxes`` (label -> ``(Lx, Ly)``, m), today's box
+    ``today`` (the scenes' own: their whole ensembles) first; ``references`` (scene -> the
+    paper's case) and the ``quantities`` fitted."""
+    scenes: list
+    seeds: int
+    today: str
+    boxes: dict
+    references: dict
+    quantities: list
+    members: dict = field(default_factory=dict)
+
+
+def box_label(lx, ly):
+    """The box fit's name of a box of sides ``lx`` x ``ly`` (m): ``0.7x0.6``."""
+    return f"{lx:g}x{ly:g}"
+
+
 def engine_label(ranks):
     """The engines study's name of LAMMPS on ``ranks`` MPI ranks."""
     return "lammps" if ranks == 1 else f"lammps-{ranks}ranks"
@@ -413,6 +437,82 @@ def _engines(p, config):
     return study
 
 
+def _box_fit(p, config):
+    """The :class:`BoxFit` of ``studies.box_fit``, its members added to ``p.scenes``; None when
+    the studies or the study are off. Refuses scenes without the paper's case or of another
+    box than the first's, a box listed twice or equal to theirs, and boxes that do not vary
+    both the area and the aspect (the fit needs both)."""
+    spec, names = _study_spec(p, config, "box_fit")
+    if spec is None:
+        return None
+    key = "studies.box_fit"
+    for name in names:
+        if not config["scenes"][name]["reference"]:
+            raise ConfigError(f"config key '{key}.scenes': {name!r} is not allowed: it has no "
+                              f"'reference' (the paper's case), so nothing to fit")
+    own = {name: p.scenes[name].box for name in names}
+    first = own[names[0]]
+    for name, box in own.items():
+        if (box.lower, box.upper) != (first.lower, first.upper):
+            raise ConfigError(f"config key '{key}.scenes': {name!r} is not allowed with "
+                              f"{names[0]!r}: the fit finds one box for its scenes, which "
+                              f"must share today's box (theirs differ)")
+    (x0, y0, _), (x1, y1, z1) = first.lower, first.upper
+    if None in (x0, y0, x1, y1):
+        raise ConfigError(f"config key '{key}.scenes': the scenes' box is open along x or y; "
+                          "the fit needs a closed footprint")
+    today = box_label(x1 - x0, y1 - y0)
+    boxes = {today: (x1 - x0, y1 - y0)}
+    for k, (lx, ly) in enumerate(spec["boxes"]):
+        label = box_label(lx, ly)
+        if label in boxes:
+            why = ("the scenes' own box, which their ensembles give" if label == today
+                   else "a box listed before")
+            raise ConfigError(f"config key '{key}.boxes[{k}]' = [{lx:g}, {ly:g}] is not "
+                              f"allowed: it is {why}")
+        boxes[label] = (lx, ly)
+    logs = [(math.log(lx * ly), math.log(lx / ly)) for lx, ly in boxes.values()]
+    spans = [max(v) - min(v) for v in zip(*logs)]
+    if min(spans) < BOX_SPAN or _collinear(logs):
+        raise ConfigError(f"config key '{key}.boxes' = {spec['boxes']} is not allowed: with "
+                          f"today's box {today} they must vary both the area and the aspect, "
+                          f"each by {100 * BOX_SPAN:g} % or more, in three boxes not on one "
+                          "line of ln area against ln aspect")
+    if len(names) * len(spec["quantities"]) < 3:
+        raise ConfigError(f"config key '{key}.quantities' = {spec['quantities']} is not "
+                          f"allowed with {len(names)} scene(s): the fit of two numbers needs "
+                          "at least three observables")
+    study = BoxFit(list(names), spec["seeds"], today, boxes,
+                   {n: config["scenes"][n]["reference"] for n in names},
+                   list(spec["quantities"]))
+    study.members[today] = {n: dict(p.members[n]) for n in names}
+    for k, (label, (lx, ly)) in enumerate(list(boxes.items())[1:]):
+        study.members[label] = {}
+        for name in names:
+            varied = _scene(f"{key}.boxes[{k}]", {"box": {"upper": [x0 + lx, y0 + ly, z1]}},
+                            p.scenes[name])
+            seed0 = p.scenes[name].particles.seed
+            study.members[label][name] = {}
+            for seed in range(seed0, seed0 + study.seeds):
+                member = f"studies/box_fit/{label}/{name}/s{seed}"
+                p.scenes[member] = _reseeded(varied, seed, f"{name}_box{label}_s{seed}")
+                study.members[label][name][seed] = member
+    return study
+
+
+BOX_SPAN = 0.01
+"""The least span of the box fit's grid in ln area and in ln aspect (1 %)."""
+
+
+def _collinear(points):
+    """Whether the points ``(u, v)`` lie on one line (to within 1e-3 of their spread)."""
+    (u0, v0), rest = points[0], points[1:]
+    far = max(rest, key=lambda q: math.hypot(q[0] - u0, q[1] - v0))
+    d = math.hypot(far[0] - u0, far[1] - v0)
+    return all(abs((u - u0) * (far[1] - v0) - (v - v0) * (far[0] - u0)) <= 1e-3 * d * d
+               for u, v in rest)
+
+
 def _scene(where, mapping, base=None):
     try:
         return base.updated(mapping) if base is not None else Scene.from_mapping(mapping)
@@ -482,6 +582,7 @@ def plan(config, figures=None):
     _check_names("studies.compaction.scenes", p.study_scenes, p.scenes)
     p.sensitivity = _sensitivity(p, config)
     p.engines = _engines(p, config)
+    p.box_fit = _box_fit(p, config)
     _assign_owners(p, config)
     return p
 
@@ -533,6 +634,15 @@ def _engine_runs(p):
             for n, seeds in by_scene.items() for seed, key in seeds.items()]
 
 
+def _box_fit_runs(p):
+    """The box fit's runs ``[box, scene, seed, key]``, today's box (the scenes' ensembles)
+    first."""
+    if p.box_fit is None:
+        return []
+    return [[b, n, seed, key] for b, by_scene in p.box_fit.members.items()
+            for n, seeds in by_scene.items() for seed, key in seeds.items()]
+
+
 def _table_files(p, file="compaction"):
     """The ``file`` of every member of the table's scenes, scene by scene, seed by seed."""
     return [p.scene_file(k, file) for n in p.table for k in p.members[n].values()]
@@ -565,6 +675,9 @@ _INPUTS = {
     "study-engines": lambda p: {
         "compaction": [p.scene_file(key, "compaction") for *_, key in _engine_runs(p)]},
     "study-structure": lambda p: {f: _table_files(p, f) for f in ("structure", "compaction")},
+    "study-box-fit": lambda p: {
+        "compaction": [p.scene_file(key, "compaction") for *_, key in _box_fit_runs(p)],
+        "reference": p.path("paper-reference")},
     "study-janssen": lambda p: {"columns": [
         p.path("study-janssen-columns", wall_friction=f"{mu:g}")
         for mu in p.config["studies"]["janssen"]["wall_friction"]]},
@@ -593,6 +706,11 @@ _DERIVED = {
     "study-engines": (("runs",), lambda p: {"runs": [run[:3] for run in _engine_runs(p)]}),
     "study-structure": (("members",), lambda p: {"members": [
         [n, seed] for n in p.table for seed in p.members[n]]}),
+    "study-box-fit": (("runs", "today", "references", "quantities"), lambda p: {
+        "runs": [run[:3] for run in _box_fit_runs(p)],
+        "today": p.box_fit.today if p.box_fit else "",
+        "references": p.box_fit.references if p.box_fit else {},
+        "quantities": p.box_fit.quantities if p.box_fit else []}),
     "import-state": (("kind", "dt"), lambda p, scene: {
         k: p.imports[scene].get(k) for k in ("kind", "dt")}),
     "import-series": (("kind", "dt"), lambda p, scene: {

@@ -1,9 +1,11 @@
 """Figures of the numerical studies: error against run time of the two integrators, the
 sensitivity of the paper's table to the inputs the paper leaves open, the paper's scenes
-on both engines, and the stresses of the table's packings against their structure.
+on both engines, the stresses of the table's packings against their structure, and the fit
+of the paper's box.
 
 Units: run times s, errors relative (1), shifts in standard deviations of an ensemble (1),
-stresses Pa, order parameters and fractions 1, wall distances in mean diameters (1).
+stresses Pa, areas m2, residuals in spreads of a packing (1), order parameters and fractions
+1, wall distances in mean diameters (1).
 Every number drawn comes from the study's dataset
 (:func:`granular.studies.error_vs_runtime.summary.summarise`,
 :func:`granular.studies.sensitivity.summary.sensitivity_dataset`), its settings included
@@ -371,4 +373,53 @@ def structure(ds, out):
         axes[0, 0].legend(handles=[Line2D([], [], ls="", marker="o", color="0.3", label="σ11"),
                                    Line2D([], [], ls="", marker="s", mfc="none", color="0.3",
                                           label="σ22")], loc="best", fontsize=6)
+        F._save(fig, out, F._sources(ds))
+
+
+def box_fit(ds, out):
+    """The box fit (its ``box_fit.nc``): left, Δχ² over area and aspect (contours at 2.30,
+    6.18 and 11.8: 68 %, 95 % and 3 σ for two parameters) with the boxes run (today's
+    filled) and the fitted box with its Gauss-Newton 1-σ ellipse; right, each observable's
+    (model − paper)/s at today's box and at the fitted one. Writes the PNG ``out``."""
+    F._require(ds, ("chi2_map", "chi2_min", "box_area", "box_aspect", "residual", "fit_cov",
+                    "fitted_area", "fitted_aspect"), "box fit figure")
+    with F._figure("box_fit") as fig:
+        left, right = fig.subplots(1, 2, width_ratios=(1.0, 1.1))
+        area, aspect = ds["map_area"].values, ds["map_aspect"].values
+        dchi = ds["chi2_map"].values - float(ds["chi2_min"])
+        if np.isfinite(dchi).all() and (dchi < 11.8).any():
+            cs = left.contour(area, aspect, dchi.T, levels=[2.30, 6.18, 11.8],
+                              colors=[F.COLORS[0], F.COLORS[5], "0.6"], linewidths=0.8)
+            left.clabel(cs, fmt={2.30: "68 %", 6.18: "95 %", 11.8: "3σ"}, fontsize=5)
+        today = ds["box_today"].values.astype(bool)
+        left.plot(ds["box_area"].values[~today], ds["box_aspect"].values[~today], "s",
+                  mfc="none", color="0.3", ms=4, label="boxes run")
+        left.plot(ds["box_area"].values[today], ds["box_aspect"].values[today], "s",
+                  color="0.3", ms=4, label="today's box")
+        a, r = float(ds["fitted_area"]), float(ds["fitted_aspect"])
+        if np.isfinite(a):
+            c = ds["fit_cov"].values
+            w, v = np.linalg.eigh(c)
+            t = np.linspace(0, 2 * np.pi, 100)
+            e = v @ (np.sqrt(np.maximum(w, 0))[:, None] * np.array([np.cos(t), np.sin(t)]))
+            left.plot(a * np.exp(e[0]), r * np.exp(e[1]), "-", color=F.COLORS[1], lw=0.8)
+            left.plot([a], [r], "*", color=F.COLORS[1], ms=7, label="fitted")
+        left.set_xlabel("area $A$ (m$^2$)")
+        left.set_ylabel("aspect $L_x/L_y$")
+        left.legend(loc="best", fontsize=6)
+        names = list(ds["observable"].values.astype(str))
+        k = np.arange(len(names))
+        res = ds["residual"].values
+        for j, (label, colour, dy) in enumerate((("today's box", "0.4", -0.15),
+                                                 ("fitted box", F.COLORS[1], 0.15))):
+            right.plot(res[:, j], k + dy, "o", color=colour, ms=3.5, label=label)
+        right.axvline(0, color="0.7", lw=0.6)
+        for x in (-2, 2):
+            right.axvline(x, color="0.85", lw=0.6, ls="--")
+        symbols = {q.name: q.symbol for q in QUANTITIES}
+        right.set_yticks(k, [f"{n.split(':')[0]}: {symbols.get(n.split(':')[1], '')}"
+                             for n in names], fontsize=5.5)
+        right.invert_yaxis()
+        right.set_xlabel("(model − paper)/s")
+        right.legend(loc="best", fontsize=6)
         F._save(fig, out, F._sources(ds))

@@ -48,6 +48,7 @@ FIGSIZE = {
     "stress_ensemble": (7.2, 5.6),
     "janssen": (7.0, 2.9),
     "structure": (7.2, 3.8),
+    "box_fit": (7.0, 3.0),
 }
 """Figure sizes (width, height) in inches, by function (or sweep file) name."""
 

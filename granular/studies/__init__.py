@@ -1,4 +1,4 @@
-"""Six studies of the engine and of the paper's results:
+"""Seven studies of the engine and of the paper's results:
 
 - :mod:`granular.studies.error_vs_runtime`  error against run time of the two integrators
 - :mod:`granular.studies.stability`         the stability suite on stiff and extreme scenes
@@ -9,6 +9,8 @@
 - :mod:`granular.studies.janssen`           Janssen's columns: walls of their own friction
 - :mod:`granular.studies.structure`         the structure of the table's packings (order,
   coordination, wall layering) against their stresses
+- :mod:`granular.studies.box_fit`           the box the paper used, fitted over a grid of
+  boxes against the paper's strains and stresses
 - :mod:`granular.studies.scenes`            the hand-placed scenes the studies share
 
 Each writes its results as project datasets (:func:`granular.io.datasets.write`, with

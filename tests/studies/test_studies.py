@@ -353,8 +353,8 @@ def test_deep_column_scene_and_a_short_run(tmp_path):
 
 def test_study_rules_resolve_in_a_dry_run(tmp_path):
     """A Snakefile that includes the studies' rules after common.smk, with the simulation,
-    the analysis and the table they read: `snakemake -n` plans each study rule for the outputs of the plan's
-    study jobs (default config: the paper's two scenes)."""
+    the analysis and the table they read: `snakemake -n` plans each study rule for the
+    outputs of the plan's study jobs (default config: the paper's two scenes)."""
     for d in ("workflow", "config"):
         shutil.copytree(ROOT / d, tmp_path / d, ignore=shutil.ignore_patterns("__pycache__"))
     (tmp_path / "Snakefile").write_text(
@@ -372,7 +372,8 @@ def test_study_rules_resolve_in_a_dry_run(tmp_path):
     out = proc.stdout
     for rule in ("study_analytic", "study_compaction", "study_error_vs_runtime",
                  "study_stability_cases", "study_deep_column", "study_stability",
-                 "study_sensitivity", "study_structure", "structure", "stress_table"):
+                 "study_sensitivity", "study_structure", "structure", "study_box_fit",
+                 "stress_table"):
         assert rule in out, rule
     assert "results/paper_mu0.3/settled.nc" in out
 

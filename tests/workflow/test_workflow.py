@@ -260,7 +260,8 @@ def test_changing_one_compaction_parameter_reruns_only_compaction_and_after(smok
 def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
     """The default config's DAG: one generate/settle/compact per distinct scene (each paper
     scene's ensemble, the sweep cases that are not one of its members, the sensitivity
-    variants; a settling variant shares its members' generation), the analysis and the
+    variants, the box fit's boxes that are not the scenes' or a sensitivity variant's; a
+    settling variant shares its members' generation), the analysis and the
     figures of each paper scene, one summary and figure job per sweep."""
     wd = copy_workflow(tmp_path)
     base, _ = smoke_config()
@@ -288,7 +289,18 @@ def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
     # scene, from their members' grids (Verlet: nothing else to share)
     engines = base["studies"].get("engines", {})
     engine_runs = (1 + len(engines.get("ranks", [1]))) * len(run) * engines.get("seeds", 4)
-    made = sum(members.values()) + n_cases - shared
+    # the box fit: each box that is neither the scenes' own nor a sensitivity box generates,
+    # settles and compacts the first seeds of each table scene
+    schema = yaml.safe_load((ROOT / "workflow" / "schemas" / "config.schema.yaml").read_text())
+    fit = schema["properties"]["studies"]["properties"]["box_fit"]["properties"]
+    fit = {k: base["studies"].get("box_fit", {}).get(k, fit[k]["default"])
+           for k in ("boxes", "seeds")}
+    known = [base["base"]["box"]["upper"][:2]] + [v["scene"]["box"]["upper"][:2]
+                                                  for v in sens["variants"] if "box" in v["scene"]]
+    new_boxes = [b for b in fit["boxes"] if b not in known]
+    assert len(new_boxes) == 4
+    box_runs = len(new_boxes) * len(run) * fit["seeds"]
+    made = sum(members.values()) + n_cases - shared + box_runs
     expected = {"generate": made + regenerated, "settle": made + resettled + engine_runs,
                 "compact": made + resettled + engine_runs, "spheres": len(run),
                 "field": len(run),
@@ -297,7 +309,7 @@ def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
                 "paper_reference": 1, "stress_table": 1, "catalog": 1, "all": 1,
                 "study_analytic": 1, "study_compaction": 1, "study_error_vs_runtime": 1,
                 "study_stability_cases": 1, "study_deep_column": 1, "study_stability": 1,
-                "study_sensitivity": 1, "study_engines": 1,
+                "study_sensitivity": 1, "study_engines": 1, "study_box_fit": 1,
                 "structure": sum(members.values()), "study_structure": 1,
                 "study_janssen_columns": len(base["studies"]["janssen"]["wall_friction"]),
                 "study_janssen": 1}

@@ -159,3 +159,18 @@ rule study_stability:
         **params("study-stability-table"),
     script:
         "../scripts/study_stability.py"
+
+
+rule study_box_fit:
+    input:
+        unpack(inputs("study-box-fit")),
+    output:
+        **outputs("study-box-fit"),
+    log:
+        log_of("study-box-fit"),
+    benchmark:
+        benchmark_of("study-box-fit")
+    params:
+        **params("study-box-fit"),
+    script:
+        "../scripts/study_box_fit.py"

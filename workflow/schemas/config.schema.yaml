@@ -157,7 +157,7 @@ properties:
     type: object
     default: {}
     additionalProperties: false
-    description: the error-versus-run-time study, the stability suite, the sensitivity and Janssen studies (workflow/rules/studies.smk)
+    description: the error-versus-run-time study, the stability suite, the sensitivity, engines, structure, box-fit and Janssen studies (workflow/rules/studies.smk)
     properties:
       enabled: {type: boolean, default: true, description: run the studies}
       analytic:
@@ -228,6 +228,34 @@ properties:
         description: the structure of the table's settled packings beside their stresses (results/studies/structure.*)
         properties:
           enabled: {type: boolean, default: true, description: run the structure study}
+      box_fit:
+        type: object
+        default: {}
+        additionalProperties: false
+        description: the box the paper used, fitted over a grid of boxes (results/studies/box_fit.*; docs/physics.md, "The box")
+        properties:
+          enabled: {type: boolean, default: true, description: run the box fit}
+          scenes: {type: [array, "null"], items: {type: string}, default: null, description: scenes run in every box, each with the paper's case (null = the table's scenes); they share today's box}
+          seeds: {type: integer, minimum: 2, default: 4, description: the first seeds of each scene that each box runs (today's box is the scenes' whole ensembles)}
+          boxes:
+            type: array
+            minItems: 2
+            items:
+              type: array
+              minItems: 2
+              maxItems: 2
+              items: {type: number, exclusiveMinimum: 0}
+            # areas 0.40 and 0.44 m2 at today's aspect 7/6; aspects 4/3, 1 and 6/7 at 0.42 m2
+            # (the last two the sensitivity study's boxes, made once for both); 0.64 x 0.64 m
+            default: [[0.683, 0.586], [0.717, 0.614], [0.748, 0.561], [0.648, 0.648], [0.6, 0.7], [0.64, 0.64]]
+            description: the boxes [Lx, Ly] (m) besides the scenes' own, varying both the area and the aspect Lx/Ly
+          quantities:
+            type: array
+            minItems: 1
+            uniqueItems: true
+            items: {enum: [vertical_strain, eq1_xx, eq1_yy, eq1_zz, eq1_xy, eq1_xz, eq1_yz, lateral_weight_fraction]}
+            default: [vertical_strain, eq1_xx, eq1_yy, eq1_zz, lateral_weight_fraction]
+            description: the table quantities fitted against the paper's values (at t = 1 s of compaction), in each scene where the paper gives one
       janssen:
         type: object
         default: {}
