@@ -56,7 +56,8 @@ class Plan:
     sweep to its cases ``(key, friction, count, seed)``, ``table`` the scenes of the run the
     paper's table compares, ``study_scenes`` the scenes the compaction study runs,
     ``sensitivity`` the sensitivity study's (:class:`Sensitivity`, or None when it does not
-    run), ``engines`` and ``box_fit`` likewise (:class:`Engines`, :class:`BoxFit`); ``config`` the validated config and ``figures`` the figure table
+    run), ``engines`` and ``box_fit`` likewise (:class:`Engines`, :class:`BoxFit`);
+    ``config`` the validated config and ``figures`` the figure table
     (``workflow/data/figures.yaml``: name -> input, function, caption).
 
     The jobs of the run (:meth:`jobs`), their inputs (:meth:`inputs`) and ``params:``
