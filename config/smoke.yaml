@@ -68,3 +68,4 @@ studies:
   deep_column: {enabled: false}
   engines: {seeds: 2}
   wall_share: {seeds: 2}
+  box_fit: {seeds: 2, boxes: [[0.28, 0.2], [0.3, 0.22], [0.2, 0.3]]}

@@ -1,4 +1,4 @@
-"""Eight studies of the engine and of the paper's results:
+"""Nine studies of the engine and of the paper's results:
 
 - :mod:`granular.studies.error_vs_runtime`  error against run time of the two integrators
 - :mod:`granular.studies.stability`         the stability suite on stiff and extreme scenes
@@ -11,6 +11,8 @@
   coordination, wall layering) against their stresses
 - :mod:`granular.studies.wall_share`        the frictional table scene over the variants of
   the tangential law: what sets the lateral walls' share of the weight
+- :mod:`granular.studies.box_fit`           the box the paper used, fitted over a grid of
+  boxes against the paper's strains and stresses
 - :mod:`granular.studies.scenes`            the hand-placed scenes the studies share
 
 Each writes its results as project datasets (:func:`granular.io.datasets.write`, with

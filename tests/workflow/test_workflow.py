@@ -260,7 +260,8 @@ def test_changing_one_compaction_parameter_reruns_only_compaction_and_after(smok
 def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
     """The default config's DAG: one generate/settle/compact per distinct scene (each paper
     scene's ensemble, the sweep cases that are not one of its members, the sensitivity
-    variants; a settling variant shares its members' generation), the analysis and the
+    variants, the box fit's boxes that are not the scenes' or a sensitivity variant's; a
+    settling variant shares its members' generation), the analysis and the
     figures of each paper scene, one summary and figure job per sweep."""
     wd = copy_workflow(tmp_path)
     base, _ = smoke_config()
@@ -288,15 +289,25 @@ def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
     # scene, from their members' grids (Verlet: nothing else to share)
     engines = base["studies"].get("engines", {})
     engine_runs = (1 + len(engines.get("ranks", [1]))) * len(run) * engines.get("seeds", 4)
+    schema = yaml.safe_load((ROOT / "workflow" / "schemas" / "config.schema.yaml").read_text())
+    studies = schema["properties"]["studies"]["properties"]
     # the wall-share study: each variant of the tangential law runs the first seeds of each
     # frictional table scene (the law is a contact key: it generates its grid again)
-    schema = yaml.safe_load((ROOT / "workflow" / "schemas" / "config.schema.yaml").read_text())
-    defaults = {k: v["default"] for k, v in schema["properties"]["studies"]["properties"]
-                ["wall_share"]["properties"].items() if "default" in v}
-    wall = {**defaults, **base["studies"].get("wall_share", {})}
+    wall = {k: base["studies"].get("wall_share", {}).get(k, studies["wall_share"]["properties"]
+                                                          [k]["default"])
+            for k in ("variants", "seeds")}
     frictional = sum(1 for n in run if base["scenes"][n]["scene"]["contact"]["friction"] > 0)
     wall_runs = len(wall["variants"]) * frictional * wall["seeds"]
-    made = sum(members.values()) + n_cases - shared
+    # the box fit: each box that is neither the scenes' own nor a sensitivity box generates,
+    # settles and compacts the first seeds of each table scene
+    fit = {k: base["studies"].get("box_fit", {}).get(k, studies["box_fit"]["properties"][k]
+                                                      ["default"]) for k in ("boxes", "seeds")}
+    known = [base["base"]["box"]["upper"][:2]] + [v["scene"]["box"]["upper"][:2]
+                                                  for v in sens["variants"] if "box" in v["scene"]]
+    new_boxes = [b for b in fit["boxes"] if b not in known]
+    assert len(new_boxes) == 4
+    box_runs = len(new_boxes) * len(run) * fit["seeds"]
+    made = sum(members.values()) + n_cases - shared + box_runs
     expected = {"generate": made + regenerated + wall_runs,
                 "settle": made + resettled + engine_runs + wall_runs,
                 "compact": made + resettled + engine_runs + wall_runs, "spheres": len(run),
@@ -306,7 +317,7 @@ def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
                 "paper_reference": 1, "stress_table": 1, "catalog": 1, "all": 1,
                 "study_analytic": 1, "study_compaction": 1, "study_error_vs_runtime": 1,
                 "study_stability_cases": 1, "study_deep_column": 1, "study_stability": 1,
-                "study_sensitivity": 1, "study_engines": 1,
+                "study_sensitivity": 1, "study_engines": 1, "study_box_fit": 1,
                 "structure": sum(members.values()), "study_structure": 1,
                 "study_wall_share": 1,
                 "study_janssen_columns": len(base["studies"]["janssen"]["wall_friction"]),

@@ -7,6 +7,6 @@ number separates them.
 Units: stresses Pa (compression negative); the structure's numbers 1; distances m.
 
 Modules: :mod:`.summary` (the dataset and the statistics of the modes), :mod:`.report` (the
-Markdown), :mod:`.stages` (the file-to-file steps: one packing's ``structure.nc``, and the
-study over a list of members); the figure is :func:`granular.plots.studies.structure`.
+Markdown), :mod:`.member` (one packing's ``structure.nc``), :mod:`.stages` (the study over
+a list of members); the figure is :func:`granular.plots.studies.structure`.
 """

@@ -1,10 +1,10 @@
-"""The structure study's file-to-file steps: one packing's ``structure.nc``
-(:func:`measure_file`, the registry's stage ``structure``) and the study over the table's
-members (:func:`run_structure`, stage ``study-structure``)."""
+"""The structure study's file-to-file step over the table's members (:func:`run_structure`,
+stage ``study-structure``); a member's own ``structure.nc`` is
+:func:`granular.studies.structure.member.measure_file`'s."""
 
 import numpy as np
 
-from ...analysis import stress, structure, tables
+from ...analysis import stress, tables
 from ...io import datasets
 from ...io.datasets import STRUCTURE_SCALARS, STRUCTURE_WALLS
 from ...pipeline.params import stage_code
@@ -12,36 +12,6 @@ from ...plots.studies import structure as figure
 from ...plots.style import drawn_by
 from .report import markdown
 from .summary import BANDS, study_dataset
-
-STATES = ("settle", "compact", "import-state")
-"""Stages whose files hold a state that can be measured."""
-
-
-def _bins(radius):
-    """Profile bins (m): 0.05 and 5 mean diameters of ``radius`` (m)."""
-    d = 2.0 * float(np.mean(radius))
-    return 0.05 * d, 5.0 * d
-
-
-def measure_state(path, bin_width=None, depth=None, **options):
-    """``(measured, dataset id)`` of the state file ``path`` (settled.nc, or the final state
-    of a compaction.nc): :func:`granular.analysis.structure.of_state` with ``options``, the
-    profiles in bins of ``bin_width`` to ``depth`` (m; default :func:`_bins` of its radii)."""
-    state, did = datasets.open_state(path, STATES)
-    width, deep = _bins(state["radius"])
-    measured = structure.of_state(state, bin_width=bin_width or width, depth=depth or deep,
-                                  **options)
-    return measured, did
-
-
-def measure_file(state_path, out, **options):
-    """Write ``structure.nc`` (:func:`granular.io.datasets.structure_dataset`) of the state
-    file ``state_path``; ``options`` as :func:`granular.analysis.structure.measure` takes.
-    Returns the dataset id."""
-    measured, did = measure_state(state_path, **options)
-    return datasets.write(datasets.structure_dataset(measured), out, "structure",
-                          measured["settings"], [did], title="structure of the packing",
-                          code=stage_code("structure"))
 
 
 def measured_of(ds, wall_distance=None):
@@ -65,8 +35,9 @@ def measured_of(ds, wall_distance=None):
 def run_structure(members, out_nc, out_md, out_png, at=1.0):
     """Write the study's ``structure.nc`` over the members and from it ``structure.md`` and
     ``structure.png``. ``members``: ``(scene, seed, structure file, compaction file)`` of
-    every member, the structure file its settled packing's (:func:`measure_file`), the
-    compaction's Eq. 1 stresses taken at ``at`` s as the table takes them
+    every member, the structure file its settled packing's
+    (:func:`~granular.studies.structure.member.measure_file`), the compaction's Eq. 1
+    stresses taken at ``at`` s as the table takes them
     (:func:`granular.analysis.tables.quantities`) and the lateral walls' pressure by height
     from its final state (:func:`granular.analysis.stress.lateral_wall_pressure`). Every
     member's profiles are put on the first member's distances from the walls. Returns the
