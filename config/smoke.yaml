@@ -67,5 +67,5 @@ studies:
   janssen: {side: 0.15, heights: [1, 2], wall_friction: [0.3], max_time: 5.0}
   deep_column: {enabled: false}
   engines: {seeds: 2}
-  wall_share: {seeds: 2}
-  box_fit: {seeds: 2, boxes: [[0.28, 0.2], [0.3, 0.22], [0.2, 0.3]]}
+  wall_share: {seeds: 2, variants: {liggghts: liggghts}}
+  box_fit: {seeds: 2, scenes: [smoke_mu0], boxes: [[0.28, 0.2], [0.3, 0.22]]}

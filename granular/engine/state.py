@@ -94,7 +94,9 @@ class Law(NamedTuple):
     gamma_t: float           # 1/s
     mu: float
     # the tangential law's variant (granular.model.scene.Tangential; read once a pass):
-    variant: bool            # not this project's law: the kernels take _tangential_variant
+    variant: bool | None     # True: not this project's law, the kernels take
+    #                          _tangential_variant; None for this project's, so that numba
+    #                          compiles the kernels for it with that branch folded away
     cap: int                 # the cap's normal force: CAP_TOTAL, CAP_ELASTIC or CAP_REPULSIVE
     dashpot_in_cap: bool     # the spring + dashpot sum is capped (else the spring alone)
     project: bool            # history advanced, then projected (else turned, length kept)
@@ -115,7 +117,8 @@ def law(frictional, hertz, kn, kt, gamma_n, gamma_t, mu, tangential):
     default = (t.cap, t.dashpot_in_cap, t.history, t.rescale, t.stiffness) == (
         "total", True, "rotate_keep_length", "spring", "mindlin")
     return Law(bool(frictional), bool(hertz), float(kn), float(kt), float(gamma_n),
-               float(gamma_t), float(mu), not default, cap, bool(t.dashpot_in_cap),
+               float(gamma_t), float(mu), None if default else True, cap,
+               bool(t.dashpot_in_cap),
                t.history == "project", t.rescale == "total",
                float(t.stiffness_ratio) if t.stiffness == "ratio" else 0.0)
 

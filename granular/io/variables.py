@@ -273,10 +273,10 @@ VARIABLES = {
     "engines:quantity": Entry(("quantity",), "", "quantity compared"),
     **{f"engines:{q.name}": Entry(("engine", "scene", "seed"), q.units, q.long_name)
        for q in QUANTITIES},
-    "difference": Entry(("engine", "scene", "quantity"), "1",
+    "engines:difference": Entry(("engine", "scene", "quantity"), "1",
                         "mean paired difference from this project's engine over the same "
                         "seeds, in standard deviations of its ensemble"),
-    "difference_se": Entry(("engine", "scene", "quantity"), "1",
+    "engines:difference_se": Entry(("engine", "scene", "quantity"), "1",
                            "standard error of the difference"),
 
     # -- wall_share: studies/wall_share.nc, the frictional table scenes over variants of the
@@ -295,9 +295,9 @@ VARIABLES = {
                                    "same seeds, in standard deviations of its ensemble"),
     "wall_share:difference_se": Entry(("tangential", "scene", "quantity"), "1",
                                       "standard error of the difference"),
-    "wall_share:paper": Entry(("scene", "quantity"), "",
-                              "the paper's value of the quantity for the scene's case (NaN "
-                              "where it gives none)"),
+    **{f"wall_share:paper_{q.name}": Entry(("scene",), q.units, f"paper: {q.long_name}")
+       for q in QUANTITIES},
+
     # -- box_fit: studies/box_fit.nc, the members' quantities per box, the models over the
     #    box (per observable: a scene's quantity the paper gives) and the fitted box
     "box": Entry(("box",), "", "box of the members: Lx x Ly (m)"),

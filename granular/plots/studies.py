@@ -297,7 +297,8 @@ def _labelled(ds, out, dim, shown):
     """Per scene (rows) and quantity of ``shown`` (columns) the members of each label of
     ``dim`` as dots and their mean ± std, in the quantity's display unit; the title of a panel
     gives each other label's paired difference in standard deviations (``difference``), and
-    a dashed line the paper's value where the dataset has one (``paper``). Writes ``out``."""
+    a dashed line the paper's value where the dataset has one (``paper_<quantity>``). Writes
+    ``out``."""
     quantities = [q for q in QUANTITIES if q.name in shown]
     labels = list(ds[dim].values.astype(str))
     scenes = list(ds["scene"].values.astype(str))
@@ -318,8 +319,8 @@ def _labelled(ds, out, dim, shown):
                         if s["n"]:
                             ax.errorbar(k + 0.3, s["mean"] * q.scale, s["std"] * q.scale,
                                         fmt="o", color=colours[e], ms=3, capsize=2, lw=0.8)
-                    if "paper" in ds:
-                        paper = float(ds["paper"].sel(scene=scene, quantity=q.name))
+                    if f"paper_{q.name}" in ds:
+                        paper = float(ds[f"paper_{q.name}"].sel(scene=scene))
                         if np.isfinite(paper):
                             ax.axhline(paper * q.scale, color="k", ls="--", lw=0.6)
                     d = ds["difference"].sel(scene=scene, quantity=q.name).values[1:]

@@ -137,7 +137,7 @@ def test_table_of_variables_is_consistent():
     per key; a name with several meanings has only section keys, in the known sections."""
     sections = {"state", "settle", "compaction", "trajectory", "spheres", "field", "sweep",
                 "paper", "ensemble", "sensitivity", "analytic", "stability", "janssen",
-                "engines", "structure"}
+                "engines", "structure", "wall_share", "box_fit"}
     names = {}
     for key, entry in variables.VARIABLES.items():
         assert isinstance(entry.dims, tuple) and all(isinstance(d, str) for d in entry.dims)

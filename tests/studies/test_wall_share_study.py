@@ -47,10 +47,10 @@ def test_a_constant_shift_of_the_share_and_the_variant_that_reaches_the_paper(tm
     d = ds["difference"].sel(tangential="high", quantity="lateral_weight_fraction")
     np.testing.assert_allclose(d, 0.05 / spread, rtol=1e-12)
     np.testing.assert_allclose(ds["difference"].sel(tangential="same"), 0.0, atol=1e-12)
-    assert float(ds["paper"].sel(scene="paper_mu0.3", quantity="lateral_weight_fraction")) \
-        == pytest.approx(0.10)
-    assert float(ds["paper"].sel(scene="paper_mu0.3", quantity="eq1_xx")) == \
-        pytest.approx(-1299.80)
+    assert float(ds["paper_lateral_weight_fraction"].sel(scene="paper_mu0.3")) == \
+        pytest.approx(0.10)
+    assert float(ds["paper_eq1_xx"].sel(scene="paper_mu0.3")) == pytest.approx(-1299.80)
+    assert ds["paper_eq1_xx"].attrs["units"] == "Pa"
     md = report.markdown(ds)
     reached = md.split("is reached by: ")[1].split(". ")[0]
     assert "high (inside its members' range)" in reached

@@ -43,7 +43,6 @@ def markdown(ds):
     standard deviations (bold where it matters), the paper's values, which variants' share
     reaches the paper's, and each variant's law."""
     variants = list(ds["tangential"].values.astype(str))
-    quantities = list(ds["quantity"].values.astype(str))
     heads = [QUANTITY[n] for n in SHOWN]
     lines = ["# What sets the lateral walls' share of the weight", "",
              "Each variant of the tangential law (contact.tangential, docs/physics.md, "
@@ -61,10 +60,10 @@ def markdown(ds):
         for v in variants:
             lines.append(f"| {v} | " + " | ".join(_cell(ds, v, scene, n) for n in SHOWN)
                          + " |")
-        paper = ds["paper"].sel(scene=scene).values
-        lines.append("| paper | " + " | ".join(
-            display(paper[quantities.index(n)], QUANTITY[n]) for n in SHOWN) + " |")
-        share = paper[quantities.index(SHARE)]
+        paper = {n: float(ds[f"paper_{n}"].sel(scene=scene)) for n in SHOWN}
+        lines.append("| paper | " + " | ".join(display(paper[n], QUANTITY[n]) for n in SHOWN)
+                     + " |")
+        share = paper[SHARE]
         n = int(np.isfinite(ds[SHARE].sel(scene=scene).values).sum(axis=-1).min())
         lines += ["", f"{n} members per variant."]
         if np.isfinite(share):

@@ -4,7 +4,7 @@ paper's values.
 
 Units: quantities SI (:data:`granular.analysis.quantities.QUANTITIES`, compression negative);
 ``difference`` and ``difference_se`` in standard deviations of the reference law's ensemble
-(1); ``paper`` in each quantity's own unit.
+(1); ``paper_<quantity>`` in the quantity's unit.
 """
 
 import numpy as np
@@ -25,7 +25,8 @@ def wall_share_dataset(values, variants, scenes, laws, reference, cases):
     ``laws[variant]`` its ``contact.tangential`` fields as text; ``reference`` the
     ``paper_reference.nc`` dataset and ``cases[scene]`` the paper's case of a scene (or
     None). Adds ``difference`` and ``difference_se`` (the paired shifts of
-    :func:`~granular.studies.sensitivity.summary.paired_shifts`) and ``paper``."""
+    :func:`~granular.studies.sensitivity.summary.paired_shifts`) and ``paper_<quantity>``
+    over ``scene``."""
     names = [REFERENCE] + [v for v in variants if v != REFERENCE]
     seeds, grids, diff, err = paired_shifts(values, names, scenes, QUANTITIES)
     paper = np.array([[paper_value(reference, cases.get(s), q.name) for q in QUANTITIES]
@@ -33,7 +34,8 @@ def wall_share_dataset(values, variants, scenes, laws, reference, cases):
     ds = xr.Dataset(variables("wall_share", {q.name: grids[q.name] for q in QUANTITIES}))
     ds["difference"] = variable("difference", diff, dataset="wall_share")
     ds["difference_se"] = variable("difference_se", err, dataset="wall_share")
-    ds["paper"] = variable("paper", paper, dataset="wall_share")
+    for k, q in enumerate(QUANTITIES):
+        ds[f"paper_{q.name}"] = variable(f"paper_{q.name}", paper[:, k], dataset="wall_share")
     ds.attrs.update(significant=SIGNIFICANT, matters=MATTERS)
     return ds.assign_coords(variables("wall_share", {
         "tangential": np.array(names, dtype=object), "scene": np.array(scenes, dtype=object),
