@@ -14,6 +14,8 @@
 - :mod:`granular.studies.box_fit`           the box the paper used, fitted over a grid of
   boxes against the paper's strains and stresses
 - :mod:`granular.studies.scenes`            the hand-placed scenes the studies share
+- :mod:`granular.studies.written`           a study's dataset, Markdown and figure, written
+  one way
 
 Each writes its results as project datasets (:func:`granular.io.datasets.write`, with
 provenance); every number of their figures and tables is read back from those datasets.

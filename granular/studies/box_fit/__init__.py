@@ -1,4 +1,4 @@
-"""The box the paper used (issue 33, point 2): the table's scenes run on a small grid of
+"""The box the paper used, which it does not state: the table's scenes run on a small grid of
 boxes (areas and aspects about today's inferred 0.7 x 0.6 m), a linear model of each of the
 paper's observables over the box's log area and log aspect, and the box that brings the
 models nearest the paper's values, with its uncertainty and whether the evidence is clear.

@@ -147,8 +147,9 @@ def markdown(ds):
                   f"{float(ds.attrs['p_consistent']):g}; today's box is excluded, Δχ² ≥ "
                   f"{float(ds.attrs['delta_chi2_clear']):g}; the fit lies within the grid): "
                   f"the paper's box is {float(ds['fitted_lx']):.3f} × "
-                  f"{float(ds['fitted_ly']):.3f} m. Issue 33 asks to make it the default; "
-                  "this study does not change the default box itself.", ""]
+                  f"{float(ds['fitted_ly']):.3f} m. A clear fit is reason to make it the default "
+                  "(docs/physics.md, \"The box\"); this study does not change the default box "
+                  "itself.", ""]
     else:
         lines += ["The evidence is not clear, so today's default box stays: "
                   + reasons + ".", ""]

@@ -2,9 +2,8 @@
 
 from ...analysis import tables
 from ...io import datasets
-from ...pipeline.params import stage_code
 from ...plots.studies import box_fit as figure
-from ...plots.style import drawn_by
+from ..written import write_study
 from .report import markdown
 from .summary import box_fit_dataset
 
@@ -35,13 +34,8 @@ def run_box_fit(runs, today, references, quantities, reference, out_nc, out_md, 
     paper = {(s, q): tables.paper_value(ref, case, q)
              for s, case in references.items() for q in quantities}
     ds = box_fit_dataset(values, boxes, today, paper, list(quantities))
-    datasets.write(ds, out_nc, "study-box-fit",
-                   {"runs": [list(map(str, r[:3])) for r in runs], "today": today,
-                    "references": dict(references), "quantities": list(quantities), "at": at},
-                   sorted(set(parents)), title="the box the paper used: a fit over boxes",
-                   code=stage_code("study-box-fit"))
-    written = datasets.open_dataset(out_nc, "study-box-fit")
-    datasets.write_text(out_md, markdown(written))
-    with drawn_by(stage_code("study-box-fit")):
-        figure(written, out_png)
-    return written
+    params = {"runs": [list(map(str, r[:3])) for r in runs], "today": today,
+              "references": dict(references), "quantities": list(quantities), "at": at}
+    return write_study(ds, "study-box-fit", params, sorted(set(parents)),
+                       "the box the paper used: a fit over boxes",
+                       out_nc, out_md, markdown, out_png, figure)

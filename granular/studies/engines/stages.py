@@ -2,9 +2,8 @@
 
 from ...analysis import tables
 from ...io import datasets
-from ...pipeline.params import stage_code
 from ...plots.studies import engines as figure
-from ...plots.style import drawn_by
+from ..written import write_study
 from .report import markdown
 from .summary import engines_dataset
 
@@ -36,11 +35,6 @@ def run_engines(runs, out_nc, out_md, out_png):
         scenes += [scene] if scene not in scenes else []
         engines += [engine] if engine not in engines else []
     ds = engines_dataset(values, engines, scenes, info)
-    datasets.write(ds, out_nc, "study-engines", {"runs": [list(r[:3]) for r in runs]},
-                   sorted(set(parents)), title="the paper's scenes on both engines",
-                   code=stage_code("study-engines"))
-    written = datasets.open_dataset(out_nc, "study-engines")
-    datasets.write_text(out_md, markdown(written))
-    with drawn_by(stage_code("study-engines")):
-        figure(written, out_png)
-    return written
+    return write_study(ds, "study-engines", {"runs": [list(r[:3]) for r in runs]},
+                       sorted(set(parents)), "the paper's scenes on both engines",
+                       out_nc, out_md, markdown, out_png, figure)

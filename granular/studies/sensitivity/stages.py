@@ -4,9 +4,8 @@ import json
 
 from ...analysis import field, tables
 from ...io import datasets
-from ...pipeline.params import stage_code
 from ...plots.studies import sensitivity as figure
-from ...plots.style import drawn_by
+from ..written import write_study
 from .report import markdown
 from .summary import sensitivity_dataset
 
@@ -64,14 +63,9 @@ def run_sensitivity(runs, variants, radii, seeds, spheres, field_spacing, out_nc
             info[(name, scene)] = info[("baseline", scene)]
     scenes = list(states)
     ds = sensitivity_dataset(values, kinds, scenes, info)
-    datasets.write(ds, out_nc, "study-sensitivity",
-                   {"variants": variants, "radii": list(radii), "seeds": seeds,
-                    "spheres": dict(spheres), "field_spacing": field_spacing,
-                    "runs": [list(r[:3]) for r in runs]}, sorted(set(parents)),
-                   title="sensitivity of the table to the open inputs",
-                   code=stage_code("study-sensitivity"))
-    written = datasets.open_dataset(out_nc, "study-sensitivity")
-    datasets.write_text(out_md, markdown(written))
-    with drawn_by(stage_code("study-sensitivity")):
-        figure(written, out_png)
-    return written
+    params = {"variants": variants, "radii": list(radii), "seeds": seeds,
+              "spheres": dict(spheres), "field_spacing": field_spacing,
+              "runs": [list(r[:3]) for r in runs]}
+    return write_study(ds, "study-sensitivity", params, sorted(set(parents)),
+                       "sensitivity of the table to the open inputs",
+                       out_nc, out_md, markdown, out_png, figure)

@@ -4,6 +4,7 @@ import os
 
 from ...io import datasets
 from ...pipeline.params import stage_code
+from ..written import write_study
 from .cases import FACTOR, cases, deep_column_case
 from .report import markdown, suite_dataset
 from .trial import run_case
@@ -35,9 +36,6 @@ def run_table(inputs, out_nc, out_md):
     loaded = [datasets.open_dataset(f, "study-stability") for f in inputs]
     merged = datasets.concat(loaded, "case")
     merged.attrs = {"too_large_factor": loaded[0].attrs.get("too_large_factor", FACTOR)}
-    datasets.write(merged, out_nc, "study-stability-table", {},
-                   [d.attrs["dataset_id"] for d in loaded], title="stability suite",
-                   code=stage_code("study-stability-table"))
-    written = datasets.open_dataset(out_nc, "study-stability-table")
-    datasets.write_text(out_md, markdown(written))
-    return written
+    return write_study(merged, "study-stability-table", {},
+                       [d.attrs["dataset_id"] for d in loaded], "stability suite", out_nc,
+                       out_md, markdown)

@@ -1,8 +1,8 @@
-"""The structure of the table's packings (issue 33, point 1): per member of the table's
-ensembles the coordination, Steinhardt's Q6, the crystal-like fraction and the layering at
-the lateral walls (:mod:`granular.analysis.structure`), beside the member's Eq. 1 stresses
-at the table's time; whether a scene's sigma_11 splits into two modes and which structural
-number separates them.
+"""The structure of the table's packings, and whether it explains their stresses: per
+member of the table's ensembles the coordination, Steinhardt's Q6, the crystal-like
+fraction and the layering at the lateral walls (:mod:`granular.analysis.structure`),
+beside the member's Eq. 1 stresses at the table's time; whether a scene's sigma_11 splits
+into two modes and which structural number separates them.
 
 Units: stresses Pa (compression negative); the structure's numbers 1; distances m.
 

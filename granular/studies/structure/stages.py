@@ -7,9 +7,8 @@ import numpy as np
 from ...analysis import stress, tables
 from ...io import datasets
 from ...io.datasets import STRUCTURE_SCALARS, STRUCTURE_WALLS
-from ...pipeline.params import stage_code
 from ...plots.studies import structure as figure
-from ...plots.style import drawn_by
+from ..written import write_study
 from .report import markdown
 from .summary import BANDS, study_dataset
 
@@ -55,12 +54,7 @@ def run_structure(members, out_nc, out_md, out_png, at=1.0):
         values[(scene, int(seed))] = (measured, quantities)
         scenes += [scene] if scene not in scenes else []
     ds = study_dataset(values, scenes)
-    datasets.write(ds, out_nc, "study-structure",
-                   {"members": [list(map(str, m[:2])) for m in members], "at": at},
-                   sorted(set(parents)), title="the structure of the table's packings",
-                   code=stage_code("study-structure"))
-    written = datasets.open_dataset(out_nc, "study-structure")
-    datasets.write_text(out_md, markdown(written))
-    with drawn_by(stage_code("study-structure")):
-        figure(written, out_png)
-    return written
+    params = {"members": [list(map(str, m[:2])) for m in members], "at": at}
+    return write_study(ds, "study-structure", params, sorted(set(parents)),
+                       "the structure of the table's packings",
+                       out_nc, out_md, markdown, out_png, figure)

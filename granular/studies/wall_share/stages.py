@@ -2,9 +2,8 @@
 
 from ...analysis import tables
 from ...io import datasets
-from ...pipeline.params import stage_code
 from ...plots.studies import wall_share as figure
-from ...plots.style import drawn_by
+from ..written import write_study
 from .report import markdown
 from .summary import wall_share_dataset
 
@@ -25,12 +24,7 @@ def run_wall_share(runs, reference_file, cases, laws, out_nc, out_md, out_png):
     ref = datasets.open_dataset(reference_file, "paper-reference")
     parents.append(ref.attrs["dataset_id"])
     ds = wall_share_dataset(values, variants, scenes, laws, ref, cases)
-    datasets.write(ds, out_nc, "study-wall-share",
-                   {"runs": [list(r[:3]) for r in runs], "cases": cases, "laws": laws},
-                   sorted(set(parents)), title="the tangential law's variants and the walls' "
-                   "share of the weight", code=stage_code("study-wall-share"))
-    written = datasets.open_dataset(out_nc, "study-wall-share")
-    datasets.write_text(out_md, markdown(written))
-    with drawn_by(stage_code("study-wall-share")):
-        figure(written, out_png)
-    return written
+    params = {"runs": [list(r[:3]) for r in runs], "cases": cases, "laws": laws}
+    return write_study(ds, "study-wall-share", params, sorted(set(parents)),
+                       "the tangential law's variants and the walls' share of the weight",
+                       out_nc, out_md, markdown, out_png, figure)
