@@ -24,9 +24,13 @@ time, and differs from the serial run only by the order of floating-point summat
 order makes it do). Settle and compaction datasets record the count (``kernel_threads``).
 
 The count is the number of blocks, so a given setting gives the same bits on any machine
-with FMA instructions (the kernels fuse multiply-adds: :data:`granular.engine.contact.FMA`);
-numba runs at most its pool size of threads (``numba.config.NUMBA_NUM_THREADS``, the number
-of cores unless ``NUMBA_NUM_THREADS`` says otherwise) and queues any further blocks.
+with FMA instructions (the kernels fuse multiply-adds: :data:`granular.engine.contact.FMA`)
+and on any number of cores: numba runs at most its pool size of threads
+(``numba.config.NUMBA_NUM_THREADS``, the number of cores unless ``NUMBA_NUM_THREADS`` says
+otherwise) and at most :func:`set_cores`, and queues any further blocks. A workflow job takes
+its blocks from its scene's plan and its cores from Snakemake
+(:func:`granular.pipeline.simulation.set_job_threads`), so a large settle can run on one core
+beside other jobs and still write the dataset it writes on two.
 
 The blocks and their scratch are a state group, :class:`granular.engine.state.Blocks`, made
 for each list by :func:`granular.engine.neighbours.make_blocks` from :func:`row_blocks`.
@@ -45,6 +49,7 @@ lock_numba_cache()   # saves to numba's cache one process at a time (granular.en
 log = logging.getLogger("granular")
 
 _requested = None
+_cores = None
 
 
 def set_threads(n):
@@ -57,6 +62,19 @@ def set_threads(n):
             raise ValueError(f"thread count {n} is not allowed: it must be an integer >= 1")
     _requested = n
     return threads()
+
+
+def set_cores(n):
+    """Run the blocks on at most ``n`` OS threads (an int >= 1; ``None``: numba's pool). The
+    result does not change: it is set by the block count (:func:`threads`) alone, and blocks
+    beyond the cores queue. Returns the cap in effect."""
+    global _cores
+    if n is not None:
+        n = int(n)
+        if n < 1:
+            raise ValueError(f"core count {n} is not allowed: it must be an integer >= 1")
+    _cores = n
+    return _cores
 
 
 def _from_environment():
@@ -104,9 +122,10 @@ def threads():
     n = _requested if _requested is not None else _from_environment()
     if n > 1:
         _prefer_openmp()     # before numba starts its threads; no effect once they run
-        run = min(n, numba.config.NUMBA_NUM_THREADS)
+        run = min(n, numba.config.NUMBA_NUM_THREADS, _cores or n)
         if run < n:
-            log.debug("%d threads requested, numba's pool has %d (NUMBA_NUM_THREADS)", n, run)
+            log.debug("%d blocks on %d threads (numba's pool %d, cores %s)", n, run,
+                      numba.config.NUMBA_NUM_THREADS, _cores)
         if numba.get_num_threads() != run:
             numba.set_num_threads(run)
     return n

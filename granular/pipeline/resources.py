@@ -115,8 +115,9 @@ def job_resources(scene, stage, attempt=1):
       the serial kernels (bit for bit a local serial run's, on CPUs with FMA:
       :data:`granular.engine.contact.FMA`), for all but long runs of large scenes, which get
       the parallel kernels (the same result up to the order of summation; the datasets
-      record ``kernel_threads``). Snakemake gives a job at most ``--cores``, and
-      ``--set-threads settle=8`` overrides. A lammps scene's ``engine.ranks`` are its threads
+      record ``kernel_threads``). These are the kernels' blocks; the cores a job runs them
+      on (:func:`local_threads`; Snakemake gives a job at most ``--cores``, and
+      ``--set-threads settle=8`` overrides) do not change its dataset. A lammps scene's ``engine.ranks`` are its threads
       (one core a rank; without ranks the job's threads become its ranks). The runtime stays
       the one-core estimate: an over-estimate on more threads.
     - tasks, cpus_per_task: a lammps job of more than one rank is an MPI job of that many
@@ -154,3 +155,18 @@ def job_resources(scene, stage, attempt=1):
             and threads > 1:
         out.update(tasks=threads, cpus_per_task=1)   # an MPI job: a task a rank
     return out
+
+
+def local_threads(scene, stage, cores):
+    """`threads:` of a job in a local run of ``cores`` cores (None: a cluster's job, which
+    asks for :func:`job_resources`' threads): those threads, but at most half the cores
+    (at least one), since Snakemake starts a job only when all its threads are free at once
+    and with one-thread jobs ready that is rarely so. This engine's kernels still cut the
+    work into the plan's blocks and queue the blocks beyond the threads
+    (:func:`granular.pipeline.simulation.set_job_threads`), so the dataset is the same on
+    any number of cores. A LAMMPS job keeps its threads: they are its MPI ranks, which
+    change its sums."""
+    threads = job_resources(scene, stage)["threads"]
+    if cores is None or scene.engine.name == "lammps":
+        return threads
+    return max(1, min(threads, int(cores) // 2))

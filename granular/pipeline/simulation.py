@@ -27,7 +27,7 @@ from ..model.memory import check_memory
 from .checkpoint import Checkpoint
 from .params import parameters, stage_code
 
-__all__ = ["set_threads", "run_generate", "run_settle", "run_compact", "run_trajectory"]
+__all__ = ["set_threads", "set_job_threads", "run_generate", "run_settle", "run_compact", "run_trajectory"]
 
 
 _JOB_THREADS = [1]
@@ -45,6 +45,19 @@ def set_threads(n):
     from ..engine import parallel
     _JOB_THREADS[0] = max(1, int(n or 1))
     return parallel.set_threads(n)
+
+
+def set_job_threads(scene, stage, cores):
+    """A workflow job's threads: the kernels cut the work into the blocks of the scene's plan
+    (:func:`granular.pipeline.resources.job_resources`' threads: from its size and run length)
+    and run them on at most ``cores`` threads (Snakemake's ``threads``), so that the dataset
+    does not depend on the cores the run had (:mod:`granular.engine.parallel`); a LAMMPS job
+    runs ``cores`` ranks when its scene names none. Returns the blocks."""
+    from ..engine import parallel
+    from .resources import job_resources
+    _JOB_THREADS[0] = max(1, int(cores or 1))
+    parallel.set_cores(cores)
+    return parallel.set_threads(job_resources(scene, stage)["threads"])
 
 
 def _threads_noted(ds):

@@ -18,10 +18,12 @@ def serial_again(monkeypatch):
     monkeypatch.delenv("GRANULAR_THREADS", raising=False)
     monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
     parallel.set_threads(None)
+    parallel.set_cores(None)
     yield
     monkeypatch.delenv("GRANULAR_THREADS", raising=False)
     monkeypatch.delenv("NUMBA_NUM_THREADS", raising=False)
     parallel.set_threads(None)
+    parallel.set_cores(None)
 
 
 def relative(a, b):
@@ -128,6 +130,21 @@ def test_parallel_runs_are_deterministic():
                              "walls.xi"):
         np.testing.assert_array_equal(x, y, err_msg=name)
     assert a.ke == b.ke
+
+
+def test_blocks_beyond_the_cores_queue_with_the_same_bits():
+    """Three blocks on one core (set_cores) run one after another: the same bits as on three
+    threads, so a job's dataset does not depend on the cores it was given."""
+    scene, p = packing(0.3)
+    free = run(scene, p, 3)
+    parallel.set_cores(1)
+    queued = run(scene, p, 3)
+    assert queued.threads == 3 and numba.get_num_threads() == 1
+    for name, x, y in arrays(free, queued, "pos", "vel", "omega", "force", "torque",
+                             "neighbours.xi", "walls.xi", "walls.force"):
+        np.testing.assert_array_equal(x, y, err_msg=name)
+    with pytest.raises(ValueError, match="core count 0"):
+        parallel.set_cores(0)
 
 
 def test_one_thread_is_the_serial_path():

@@ -114,6 +114,26 @@ def test_long_runs_of_large_scenes_ask_for_threads():
     assert resources.job_threads(2 * per, resources.PARALLEL_MIN_SECONDS * 0.999) == 1
 
 
+def test_a_local_job_takes_at_most_half_the_cores():
+    """In a local run a job asks Snakemake for at most half the cores (at least one), so it
+    need not wait for every core to be free; the job still cuts its kernels into the plan's
+    blocks (set_job_threads), whatever the cores. A LAMMPS job keeps its ranks."""
+    per = resources.PARTICLES_PER_THREAD
+    long_settle = {"max_time": 60.0}
+    four = _scene(particles={"count": 4 * per}, contact={"friction": 0.3}, settle=long_settle)
+    assert [resources.local_threads(four, "settle", c) for c in (None, 1, 2, 3, 4, 8, 64)] \
+        == [4, 1, 1, 1, 2, 4, 4]
+    assert resources.local_threads(four, "figure", 64) == 1
+    try:
+        assert simulation.set_job_threads(four, "settle", 1) == 4
+        assert simulation.threads() == 1
+    finally:
+        simulation.set_threads(None)
+    ranks = _scene(particles={"count": 4 * per}, engine={"name": "lammps", "ranks": 2},
+                   integrator={"scheme": "verlet"})
+    assert resources.local_threads(ranks, "settle", 2) == 2
+
+
 def test_tiny_scene_gets_the_floor():
     """A smoke-sized scene asks for the floor of runtime and about the Python baseline."""
     tiny = _scene(particles={"count": 24, "total_mass": None}, box={"upper": [0.3, 0.2, None]},

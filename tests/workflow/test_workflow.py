@@ -147,9 +147,10 @@ def test_two_smoke_runs_give_identical_data(smoke_runs):
             assert x.attrs["dataset_id"] == y.attrs["dataset_id"]
 
 
-def test_rule_threads_reach_the_kernels(smoke_runs, tmp_path):
-    """`--set-threads settle=2 compact=2` runs those rules' kernels on two threads: the
-    datasets record it, and the default run's record one."""
+def test_the_cores_a_job_is_given_leave_its_dataset(smoke_runs, tmp_path):
+    """`--set-threads settle=2 compact=2` gives those jobs two cores, but their kernels keep
+    the blocks of the scene's plan (one for the smoke scenes): the datasets are the default
+    run's."""
     wd = copy_workflow(tmp_path)
     target = "results/smoke/smoke_mu0.3/compaction.nc"
     snakemake(wd, target, "-c", "2", "--configfile", "config/smoke.yaml",
@@ -157,7 +158,8 @@ def test_rule_threads_reach_the_kernels(smoke_runs, tmp_path):
     for name in ("settled.nc", "compaction.nc"):
         with xr.open_dataset(wd / "results/smoke/smoke_mu0.3" / name) as two, \
                 xr.open_dataset(smoke_runs[0] / "results/smoke/smoke_mu0.3" / name) as one:
-            assert (int(two.attrs["kernel_threads"]), int(one.attrs["kernel_threads"])) == (2, 1)
+            assert int(two.attrs["kernel_threads"]) == int(one.attrs["kernel_threads"]) == 1
+            xr.testing.assert_equal(two, one)
 
 
 def test_report_collects_the_figures(smoke_runs, tmp_path):

@@ -4,11 +4,12 @@
 from pathlib import Path
 
 import yaml
+from snakemake.exceptions import WorkflowError
 from snakemake.utils import validate
 
 from granular.pipeline.plan import plan
 from granular.pipeline.registry import STAGES
-from granular.pipeline.resources import job_priority, job_resources
+from granular.pipeline.resources import job_priority, job_resources, local_threads
 
 validate(config, "../schemas/config.schema.yaml")
 
@@ -67,11 +68,25 @@ def params(stage):
     }
 
 
+def _local_cores():
+    """The cores of a local run; None on a cluster and in a cluster's job."""
+    if not workflow.local_exec or workflow.remote_exec:
+        return None
+    try:
+        return workflow.cores
+    except WorkflowError:  # no --cores (a dry run)
+        return None
+
+
+LOCAL_CORES = _local_cores()
+
+
 def threads_of(stage):
-    """`threads:` of a job of a scene stage: its resources' threads."""
-    return lambda wildcards: job_resources(PLAN.scenes[wildcards.scene], stage)[
-        "threads"
-    ]
+    """`threads:` of a job of a scene stage: its resources' threads, at most half a local
+    run's cores (granular.pipeline.resources.local_threads)."""
+    return lambda wildcards: local_threads(
+        PLAN.scenes[wildcards.scene], stage, LOCAL_CORES
+    )
 
 
 def resources_of(stage):

@@ -5,7 +5,7 @@ log_to(snakemake.log[0])
 from granular.pipeline import simulation
 from granular.pipeline.params import scene_from_params
 
-simulation.set_threads(snakemake.threads)
 scene = scene_from_params(snakemake.params.scene, snakemake.params.name)
+simulation.set_job_threads(scene, "settle", snakemake.threads)
 simulation.run_settle(scene, snakemake.output[0], initial=snakemake.input[0],
                       launcher=snakemake.resources.get("mpi"))
