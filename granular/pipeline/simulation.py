@@ -27,7 +27,8 @@ from ..model.memory import check_memory
 from .checkpoint import Checkpoint
 from .params import parameters, stage_code
 
-__all__ = ["set_threads", "set_job_threads", "run_generate", "run_settle", "run_compact", "run_trajectory"]
+__all__ = ["set_threads", "set_job_threads", "run_generate", "run_settle", "run_compact",
+           "run_trajectory"]
 
 
 _JOB_THREADS = [1]
