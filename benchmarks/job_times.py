@@ -2,17 +2,21 @@
 benchmark files (``<results>/**/benchmarks/*.tsv``, column ``s``), for one or two runs.
 
     python benchmarks/job_times.py RESULTS [RESULTS_AFTER]
-    python benchmarks/job_times.py --run OLD_TREE NEW_TREE [--configfile config/smoke.yaml]
+    python benchmarks/job_times.py --run OLD_TREE NEW_TREE [--configfile config/smoke.yaml ...]
 
 With ``--run`` it first runs the workflow of each tree (a checkout's root; its package is
 imported through ``PYTHONPATH``) into a fresh folder, old first, ``-c 2``, timing each run's
 wall clock, so both are measured on the same machine in the same session. Figures are one
-rule (``figure``); the studies' benchmark files are named by their study. Prints (and saves,
+rule (``figure``); the studies' benchmark files are named by their study. Each run is a
+session of its own whose autogroup gets nice -20 (as root; else it runs as it is), so that
+other work on the machine takes little from it: Linux shares the CPU between autogroups, and
+a plain ``nice`` of other work does not cross them. Prints (and saves,
 ``record.py``) one line per rule, ``{"rule", "jobs", "median_s", "total_s",
 "startup_median_s"}`` for each run (``startup_median_s``: the median of the seconds from a
 job's process start to its log's first line, ``granular.pipeline.logs``; None for logs
 without it), and with two runs ``"after_over_before"``; then a ``"summary"`` line with the
-job-seconds and, with ``--run``, the wall times.
+job-seconds and, with ``--run``, the wall times and each Snakemake process's own CPU seconds
+(user and system, its children not counted).
 """
 
 import argparse
@@ -56,32 +60,60 @@ def rule_seconds(results, exclude=("smoke",)):
     return found, startups
 
 
-def run_workflow(tree, results, configfile):
-    """Wall seconds of ``snakemake -c 2`` of ``tree`` writing into ``results``."""
+def _own_cpu(pid):
+    """User and system CPU seconds of process ``pid`` itself (``/proc/<pid>/stat``)."""
+    with open(f"/proc/{pid}/stat") as fh:
+        fields = fh.read().rsplit(")", 1)[1].split()
+    tick = os.sysconf("SC_CLK_TCK")
+    return int(fields[11]) / tick, int(fields[12]) / tick
+
+
+def run_workflow(tree, results, configfiles):
+    """``(wall seconds, (user, system) CPU seconds of the Snakemake process)`` of
+    ``snakemake -c 2`` of ``tree`` writing into ``results``."""
     env = dict(os.environ, PYTHONPATH=os.path.abspath(tree))
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "snakemake", "-c", "2", "--configfile", configfile,
-                    "--config", f"results={results}", "--quiet"], cwd=tree, env=env,
-                   check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+    proc = subprocess.Popen([sys.executable, "-m", "snakemake", "-c", "2", "--configfile",
+                             *configfiles, "--config", f"results={results}", "--quiet"],
+                            cwd=tree, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    with contextlib.suppress(OSError):
+        with open(f"/proc/{proc.pid}/autogroup", "w") as fh:
+            fh.write("-20")
+    cpu = (0.0, 0.0)
+    while proc.poll() is None:
+        with contextlib.suppress(OSError, IndexError):
+            cpu = _own_cpu(proc.pid)
+        time.sleep(1.0)
+    wall = time.perf_counter() - t0
+    if proc.returncode:
+        raise SystemExit(f"snakemake of {tree} failed with exit status {proc.returncode}")
+    return wall, cpu
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("folders", nargs="+", help="results folders, or with --run two trees")
     ap.add_argument("--run", action="store_true", help="run the workflow of each tree first")
-    ap.add_argument("--configfile", default="config/smoke.yaml")
+    ap.add_argument("--keep", metavar="DIR", help="with --run: write the runs' results into "
+                    "DIR/run0 and DIR/run1 and keep them (for tools/compare_results.py)")
+    ap.add_argument("--configfile", nargs="+", default=["config/smoke.yaml"],
+                    help="config files of each run, relative to the tree, later ones "
+                         "updating earlier ones")
     args = ap.parse_args()
     if len(args.folders) > 2:
         ap.error("one or two folders")
-    walls = []
+    walls, cpus = [], []
     with tempfile.TemporaryDirectory() as tmp:
         folders = args.folders
         if args.run:
             folders = []
             for k, tree in enumerate(args.folders):
-                out = os.path.join(tmp, f"run{k}")
-                walls.append(run_workflow(tree, out, args.configfile))
+                out = os.path.join(os.path.abspath(args.keep or tmp), f"run{k}")
+                wall, cpu = run_workflow(tree, out, [os.path.abspath(c) if os.path.isabs(c)
+                                                     else c for c in args.configfile])
+                walls.append(wall)
+                cpus.append(cpu)
                 folders.append(out)
         runs, startups = zip(*(rule_seconds(f) for f in folders))
     with Record("job_times") as rec:
@@ -103,7 +135,8 @@ def main():
         summary = {"summary": True, "folders": args.folders,
                    "job_seconds": [round(sum(map(sum, r.values())), 1) for r in runs]}
         if walls:
-            summary.update(configfile=args.configfile, wall_s=[round(w, 1) for w in walls])
+            summary.update(configfile=args.configfile, wall_s=[round(w, 1) for w in walls],
+                           snakemake_cpu_s=[[round(c, 1) for c in cpu] for cpu in cpus])
         rec.line(summary)
 
 

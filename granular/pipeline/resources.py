@@ -118,8 +118,9 @@ def job_resources(scene, stage, attempt=1):
       record ``kernel_threads``). These are the kernels' blocks; the cores a job runs them
       on (:func:`local_threads`; Snakemake gives a job at most ``--cores``, and
       ``--set-threads settle=8`` overrides) do not change its dataset. A lammps scene's
-      ``engine.ranks`` are its threads (one core a rank; without ranks the job's threads become its ranks). The runtime stays
-      the one-core estimate: an over-estimate on more threads.
+      ``engine.ranks`` are its threads (one core a rank; without ranks the job's threads
+      become its ranks). The runtime stays the one-core estimate: an over-estimate on more
+      threads.
     - tasks, cpus_per_task: a lammps job of more than one rank is an MPI job of that many
       tasks of one CPU each (the SLURM executor's ``--ntasks``); None (no such resource)
       for every other job.
