@@ -9,6 +9,10 @@ imports only :mod:`granular.model` (never the engine, numba, io or plots).
 - :mod:`granular.analysis.quantities`  the table's and the field's quantities: names, long
   names, SI units and display (pure data)
 - :mod:`granular.analysis.tables`    the paper's comparison table over ensembles
+- :mod:`granular.analysis.reading`   the table's section "Reading": why the paper's values
+  outside the ensembles' ranges are there, from the studies' datasets
+- :mod:`granular.analysis.modes`     an ensemble's best split in two and the chance of its
+  gap under one Gaussian
 - :mod:`granular.analysis.janssen`   Janssen's saturation of the bottom weight and its fit
 - :mod:`granular.analysis.structure`  a packing's structure: coordination, Steinhardt's Q6,
   crystal-like particles, the lateral walls' density profiles

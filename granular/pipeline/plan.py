@@ -37,7 +37,7 @@ from dataclasses import dataclass, field, replace
 from ..model.scene import Scene, SceneError
 from ..model.sweep import case_scene, cases
 from .params import parameters, stage_code
-from .registry import IMPORTED_FILES, SCENE_FILES, SIMULATION_CHAIN, STAGES
+from .registry import IMPORTED_FILES, READ_STUDIES, SCENE_FILES, SIMULATION_CHAIN, STAGES
 
 CHAIN = tuple(STAGES[k].makes for k in SIMULATION_CHAIN)
 """The files of the simulation stages, each from the one before: initial, settled,
@@ -716,6 +716,13 @@ def _table_files(p, file="compaction"):
     return [p.scene_file(k, file) for n in p.table for k in p.members[n].values()]
 
 
+def _read_studies(p):
+    """The studies' datasets the table's reading takes, those the run makes
+    (:data:`granular.pipeline.registry.READ_STUDIES`): input name -> path."""
+    return {name: p.path(stage, "nc") for name, stage in READ_STUDIES.items()
+            if p.enabled(stage)}
+
+
 def _error_inputs(p):
     out = {"rows": [p.path("study-analytic")]}
     if p.study_scenes:
@@ -730,7 +737,7 @@ _INPUTS = {
         "compaction": [p.scene_file(k, "compaction") for k, *_ in p.sweep_cases[sweep]]},
     "sweep-figures": lambda p, sweep: {"summary": p.path("sweep-summary", sweep=sweep)},
     "stress-table": lambda p: {"compaction": _table_files(p),
-                               "reference": p.path("paper-reference")},
+                               "reference": p.path("paper-reference"), **_read_studies(p)},
     "catalog": lambda p: {"datasets": p.datasets()},
     "study-compaction": lambda p: {
         "settled": [p.scene_file(n, "settled") for n in _compaction_cases(p).values()]},

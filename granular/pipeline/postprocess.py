@@ -6,9 +6,10 @@ import os
 
 import yaml
 
-from ..analysis import field, spheres, stress, sweeps, tables
+from ..analysis import field, reading, spheres, stress, sweeps, tables
 from ..io import datasets
 from .params import stage_code
+from .registry import READ_STUDIES
 
 
 def run_spheres(state_file, out, spacing, radius):
@@ -57,14 +58,24 @@ def run_paper_reference(values_yaml, out):
                           code=stage_code("paper-reference"))
 
 
-def run_stress_table(scenes, reference_file, out_nc, out_csv, out_md, out_png, at=1.0):
+def run_stress_table(scenes, reference_file, out_nc, out_csv, out_md, out_png, at=1.0,
+                     studies=None):
     """Write the paper's table over ensembles: ``tables/stress_ensemble.nc`` (every member's
     quantities and the paper's values), then from it the csv, the Markdown and the figure.
     ``scenes`` maps a scene name to ``(reference case or None, {seed: compaction file})``;
-    quantities are taken at ``at`` s of compaction (:func:`granular.analysis.tables.quantities`)."""
+    quantities are taken at ``at`` s of compaction (:func:`granular.analysis.tables.quantities`).
+    ``studies`` maps a study of :data:`~granular.pipeline.registry.READ_STUDIES` to its
+    dataset's file, None (or absent) where the run does not make it; the Markdown's section
+    "Reading" reads them (:func:`granular.analysis.reading.markdown`)."""
     from ..plots.style import drawn_by  # matplotlib for the job that draws only
     from ..plots.tables import stress_ensemble
     ref = datasets.open_dataset(reference_file, "paper-reference")
+    # a study's dataset the reading cannot use stops the stage before it writes anything
+    read = {k: datasets.open_dataset(f, READ_STUDIES[k]) if f else None
+            for k, f in (studies or {}).items()}
+    for k, ds in read.items():
+        if ds is not None:
+            reading.check(k, ds)
     members, parents = {}, [ref.attrs["dataset_id"]]
     for name, (case, files) in scenes.items():
         by_seed = {}
@@ -82,7 +93,7 @@ def run_stress_table(scenes, reference_file, out_nc, out_csv, out_md, out_png, a
     table = tables.statistics(written)
     with datasets.atomic_path(out_csv) as tmp:
         table.to_csv(tmp, index=False, float_format="%.6g")
-    datasets.write_text(out_md, tables.markdown(table))
+    datasets.write_text(out_md, tables.markdown(table) + "\n" + reading.markdown(written, read))
     with drawn_by(stage_code("stress-table")):
         stress_ensemble(written, out_png)
     return written

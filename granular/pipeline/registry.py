@@ -217,6 +217,12 @@ SIMULATION_CHAIN = tuple(k for k, s in STAGES.items()
 settle, compact."""
 
 
+READ_STUDIES = {"box_fit": "study-box-fit", "structure": "study-structure",
+                "wall_share": "study-wall-share"}
+"""The studies whose datasets the stress table's reading takes, where the run makes them
+(:data:`granular.analysis.reading.STUDIES`) -> the stage that writes each one's dataset."""
+
+
 def rule_stage(rule):
     """The :class:`Stage` of the workflow rule named ``rule``."""
     for s in STAGES.values():

@@ -15,6 +15,7 @@ from snakemake.utils import validate
 from granular.model.memory import ResourceError
 from granular.model.scene import SceneError
 from granular.pipeline.plan import ConfigError, plan
+from granular.pipeline.registry import STAGES
 
 ROOT = Path(__file__).resolve().parents[2]
 SCHEMA = str(ROOT / "workflow" / "schemas" / "config.schema.yaml")
@@ -217,3 +218,21 @@ def test_no_studies_no_sensitivity_scenes():
     assert p.sensitivity is None
     assert not [k for k in p.scenes if k.startswith("studies/")]
     assert p.members["paper_mu0"] == {1: "paper_mu0"}
+
+
+def test_the_table_reads_the_studies_the_run_makes():
+    """The stress table's inputs: the studies' datasets of its reading, those enabled only
+    (each its own switch, all off with studies.enabled); their names are the reading's."""
+    from granular.analysis.reading import STUDIES
+    from granular.pipeline.registry import READ_STUDIES
+    assert set(READ_STUDIES) == set(STUDIES)
+    p = check(DEFAULT)
+    inputs = p.inputs("stress-table")
+    assert {k: inputs[k] for k in READ_STUDIES} == {
+        k: f"{p.results}/{STAGES[s].outputs['nc']}" for k, s in READ_STUDIES.items()}
+    cfg = copy.deepcopy(DEFAULT)
+    cfg.setdefault("studies", {}).setdefault("structure", {})["enabled"] = False
+    assert set(check(cfg).inputs("stress-table")) == {"compaction", "reference", "box_fit",
+                                                      "wall_share"}
+    cfg["studies"]["enabled"] = False
+    assert set(check(cfg).inputs("stress-table")) == {"compaction", "reference"}

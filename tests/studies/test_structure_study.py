@@ -15,18 +15,6 @@ from granular.plots.studies import structure as figure
 from granular.studies.structure import report, summary
 
 
-def test_split_finds_two_separated_groups():
-    v = np.array([-1550.0, -1640.0, -1545.0, -1552.0, -1635.0, -1548.0, -1630.0, -1547.0])
-    mode, gap = summary.split(v)
-    np.testing.assert_array_equal(mode, (v < -1600).astype(float))
-    # nearest values -1630 and -1552 (78 Pa) over the pooled deviation of the two groups
-    within = np.sqrt((((v[v < -1600] + 1635) ** 2).sum()
-                      + ((v[v > -1600] - v[v > -1600].mean()) ** 2).sum()) / 6)
-    assert gap == pytest.approx(78 / within)
-    assert summary.gap_p_value(gap, 8, draws=2000) < 1e-3
-    assert summary.gap_p_value(1.0, 8, draws=2000) > 0.3
-
-
 def test_separation_and_correlation():
     mode = np.array([0, 0, 0, 1, 1, 1], float)
     follows = np.array([1.0, 1.1, 0.9, 2.0, 2.1, 1.9])

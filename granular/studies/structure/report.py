@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from ...analysis.modes import DRAWS, gap_p_value, split
 from . import summary as S
 from .summary import MEASURES, STRESSES, measure_values
 
@@ -13,9 +14,6 @@ LABELS = {
     "solid_fraction": "solid fraction",
 }
 """Column heads of the quantities."""
-
-DRAWS = 20000
-"""Monte Carlo samples of the gap's chance (:func:`.summary.gap_p_value`)."""
 
 
 def _f(v, name):
@@ -43,10 +41,10 @@ def _modes(ds, scene):
     mode = ds["mode"].sel(scene=scene).values
     lines = []
     for name in ("eq1_xx", "eq1_yy"):
-        m, gap = S.split(measure_values(ds, scene, name))
+        m, gap = split(measure_values(ds, scene, name))
         n = int(np.isfinite(m).sum())
         n1 = int(np.nansum(m))
-        p = S.gap_p_value(gap, n, DRAWS)
+        p = gap_p_value(gap, n, DRAWS)
         chance = f"< {1 / DRAWS:.0g}" if p == 0 else f"{p:.2g}"
         lines.append(f"- {LABELS[name]}: best split {n - n1} + {n1} members (seeds "
                      f"{', '.join(str(s) for s in ds['seed'].values[m == 1])} the more "

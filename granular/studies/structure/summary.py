@@ -9,6 +9,7 @@ Units: stresses Pa (compression negative), distances m, everything else 1.
 import numpy as np
 import xarray as xr
 
+from ...analysis.modes import split
 from ...io.datasets import STRUCTURE_SCALARS, STRUCTURE_WALLS
 from ...io.variables import variable, variables
 
@@ -24,43 +25,9 @@ MEASURES = ("q6_global", "q6_interior", "crystal_fraction", "crystal_fraction_in
 the four lateral walls)."""
 
 
-def split(values):
-    """The best split of ``values`` in two (least within-group sum of squares, each group at
-    least one value): ``(mode, gap)`` with ``mode`` 0 for the less compressive (higher) group
-    and 1 for the other (NaN where a value is NaN), and ``gap`` the distance between the
-    groups' nearest values over the pooled within-group standard deviation (ddof 1 per group;
-    inf where both groups are single values; NaN below three values)."""
-    v = np.asarray(values, float)
-    ok = np.flatnonzero(np.isfinite(v))
-    mode = np.full(len(v), np.nan)
-    if len(ok) < 3:
-        return mode, np.nan
-    order = ok[np.argsort(v[ok])]
-    s = v[order]
-    cost = [((s[:k] - s[:k].mean()) ** 2).sum() + ((s[k:] - s[k:].mean()) ** 2).sum()
-            for k in range(1, len(s))]
-    k = 1 + int(np.argmin(cost))
-    mode[order[:k]] = 1
-    mode[order[k:]] = 0
-    dof = len(s) - 2
-    pooled = np.sqrt(min(cost) / dof) if dof > 0 else 0.0
-    gap = (s[k] - s[k - 1]) / pooled if pooled > 0 else np.inf
-    return mode, float(gap)
-
-
-def gap_p_value(gap, n, draws=20000, seed=0):
-    """The chance (1) that ``n`` values drawn from one Gaussian give a :func:`split` gap of at
-    least ``gap`` (Monte Carlo over ``draws`` samples from generator ``seed``; the gap is
-    scale-free, so the standard normal serves); NaN where the gap is NaN."""
-    if not np.isfinite(gap) or n < 3:
-        return np.nan
-    rng = np.random.default_rng(seed)
-    gaps = np.array([split(rng.standard_normal(n))[1] for _ in range(draws)])
-    return float((gaps >= gap).mean())
-
-
 def disjoint(values, mode):
-    """Whether the ranges of ``values`` in the two modes of :func:`split` do not overlap."""
+    """Whether the ranges of ``values`` in the two modes of
+    :func:`granular.analysis.modes.split` do not overlap."""
     v, m = np.asarray(values, float), np.asarray(mode, float)
     a, b = v[(m == 0) & np.isfinite(v)], v[(m == 1) & np.isfinite(v)]
     return bool(len(a) and len(b) and (a.max() < b.min() or b.max() < a.min()))
@@ -68,8 +35,8 @@ def disjoint(values, mode):
 
 def separation(values, mode):
     """``(mean of mode 0, mean of mode 1, difference over the pooled standard deviation)`` of
-    ``values`` between the two modes of :func:`split` (NaN where a mode has no value, or
-    the pooled deviation is zero or undefined)."""
+    ``values`` between the two modes of :func:`~granular.analysis.modes.split` (NaN where a
+    mode has no value, or the pooled deviation is zero or undefined)."""
     v, m = np.asarray(values, float), np.asarray(mode, float)
     a, b = v[(m == 0) & np.isfinite(v)], v[(m == 1) & np.isfinite(v)]
     if not len(a) or not len(b):
@@ -99,8 +66,8 @@ def study_dataset(members, scenes):
     ``lateral_pressure``, the lateral walls' pressure in the :data:`BANDS` (Pa,
     :func:`granular.analysis.stress.lateral_wall_pressure`).
     The wall scalars (``coverage``, ``second_peak`` ...) are kept per ``lateral_wall``; adds
-    ``mode``, each scene's :func:`split` of sigma_11, and the measurement's settings as
-    attributes ``structure_<setting>``."""
+    ``mode``, each scene's :func:`~granular.analysis.modes.split` of sigma_11, and the
+    measurement's settings as attributes ``structure_<setting>``."""
     seeds = sorted({s for _, s in members})
     first = next(iter(members.values()))[0]
     walls = list(first["walls_measured"])
