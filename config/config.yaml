@@ -20,18 +20,19 @@ base:
 # only the rules these need): initial, settled, compaction, spheres, field, figures, vtp;
 # `reference` names the paper's case (workflow/data/paper_values.yaml) for the tables;
 # `seeds` realisations (its own seed and the next ones) give the table its spread, the
-# figures are drawn from the first.
+# figures are drawn from the first. 24, not 8: the first 8 frictionless members looked like
+# two modes of sigma_11, which 24 do not bear out (results/studies/structure.md).
 scenes:
   paper_mu0:
     scene: {contact: {friction: 0.0}}
     outputs: [figures, vtp]
     reference: mu0
-    seeds: 8
+    seeds: 24
   paper_mu0.3:
     scene: {contact: {friction: 0.3}}
     outputs: [figures, vtp]
     reference: mu0.3
-    seeds: 8
+    seeds: 24
 
 # Sweeps: every combination of friction, count and seed is a case under results/sweeps/{name}/.
 # Count changes at fixed box and total mass; radii and generation cell scale by

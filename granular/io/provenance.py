@@ -63,6 +63,7 @@ class _Module:
         self.defs = {}
         self.imports = {}
         self.hashes = {}         # name -> digest of its definitions (filled when first asked)
+        self.refs = {}           # name -> the units its definitions refer to (likewise)
         self.fingerprinted = True
         for node in tree.body:
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
@@ -157,7 +158,9 @@ def units(*entries, root=PACKAGE):
         module = modules.get(unit[0])
         if module is None or unit[1] not in module.defs or not module.fingerprinted:
             continue                         # a re-exported or dynamic name: nothing to hash
-        todo.extend(_references(module.defs[unit[1]], module, modules) - seen)
+        if unit[1] not in module.refs:       # every stage's closure walks the same units
+            module.refs[unit[1]] = _references(module.defs[unit[1]], module, modules)
+        todo.extend(module.refs[unit[1]] - seen)
     return sorted(u for u in seen if u[0] in modules and u[1] in modules[u[0]].defs
                   and modules[u[0]].fingerprinted)
 

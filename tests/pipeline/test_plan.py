@@ -140,11 +140,11 @@ def test_the_scene_wildcard_takes_every_scene_and_no_other_top_folder():
 
 
 def test_an_ensemble_is_its_scene_and_the_next_seeds():
-    """A scene of `seeds: 8` has members of seeds 1..8: the first is the scene itself (its
+    """A scene of `seeds: n` has members of seeds 1..n: the first is the scene itself (its
     folder), the others differ from it in the generator seed (and name) only."""
     p = check(DEFAULT)
     members = p.members["paper_mu0.3"]
-    assert list(members) == list(range(1, 9))
+    assert list(members) == list(range(1, DEFAULT["scenes"]["paper_mu0.3"]["seeds"] + 1))
     assert members[1] == "paper_mu0.3"
     assert members[5] == "ensembles/paper_mu0.3/s5"
     own = p.scenes["paper_mu0.3"].to_mapping()
@@ -188,7 +188,8 @@ def test_sensitivity_variants_run_on_the_first_seeds_and_share_what_they_can():
 
 @pytest.mark.parametrize("change, key", [
     ({"scenes": {"paper_mu0": {"seeds": 1}}}, "studies.sensitivity.seeds"),
-    ({"studies": {"sensitivity": {"seeds": 9}}}, "studies.sensitivity.seeds"),
+    ({"studies": {"sensitivity": {"seeds": DEFAULT["scenes"]["paper_mu0"]["seeds"] + 1}}},
+     "studies.sensitivity.seeds"),                      # more than the ensembles have
     ({"studies": {"sensitivity": {"variants": [{"name": "a", "scene": {}},
                                                {"name": "a", "scene": {}}]}}},
      "studies.sensitivity.variants[1].name"),

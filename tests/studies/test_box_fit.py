@@ -189,7 +189,8 @@ def test_the_plan_runs_each_box_on_the_first_seeds_and_shares_equal_boxes():
            for k in seeds.values() if p.owner(k, "compaction").startswith("studies/box_fit/")}
     assert len(new) == 4 * 2 * 4
     inputs = p.inputs("study-box-fit")
-    assert len(inputs["compaction"]) == 2 * 8 + 6 * 2 * 4
+    table = DEFAULT["scenes"]["paper_mu0"]["seeds"]          # today's box: the table's members
+    assert len(inputs["compaction"]) == 2 * table + 6 * 2 * 4
     assert inputs["reference"] == "results/paper_reference.nc"
     params = p.params("study-box-fit")
     assert params["runs"][0] == ["0.7x0.6", "paper_mu0", 1] and params["today"] == "0.7x0.6"
@@ -207,7 +208,8 @@ def test_the_config_chooses_the_boxes_seeds_scenes_and_quantities():
     assert list(fit.members["0.66x0.6"]) == ["paper_mu0.3"]
     assert list(fit.members["0.66x0.6"]["paper_mu0.3"]) == [1, 2]
     assert p.params("study-box-fit")["quantities"] == ["vertical_strain", "eq1_zz", "eq1_xx"]
-    assert len(p.inputs("study-box-fit")["compaction"]) == 8 + 2 * 2
+    assert len(p.inputs("study-box-fit")["compaction"]) == (
+        DEFAULT["scenes"]["paper_mu0.3"]["seeds"] + 2 * 2)
     off = check({"studies": {"box_fit": {"enabled": False}}})
     assert off.box_fit is None and not off.enabled("study-box-fit")
     assert not [k for k in off.scenes if k.startswith("studies/box_fit/")]

@@ -355,7 +355,7 @@ def test_study_rules_resolve_in_a_dry_run(tmp_path):
     """A Snakefile that includes the studies' rules after common.smk, with the simulation,
     the analysis and the table they read: `snakemake -n` plans each study rule for the
     outputs of the plan's study jobs (default config: the paper's two scenes)."""
-    for d in ("workflow", "config"):
+    for d in ("workflow", "config", "profiles"):
         shutil.copytree(ROOT / d, tmp_path / d, ignore=shutil.ignore_patterns("__pycache__"))
     (tmp_path / "Snakefile").write_text(
         'configfile: "config/config.yaml"\n'

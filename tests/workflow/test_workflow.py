@@ -19,10 +19,11 @@ ATTRS = ("Conventions", "title", "granular_version", "dataset_id", "parents", "p
 
 
 def copy_workflow(dest):
-    """A copy of the workflow (Snakefile, workflow/, config/) in ``dest``."""
+    """A copy of the workflow (Snakefile, workflow/, config/ and the local run's profile,
+    profiles/) in ``dest``."""
     dest.mkdir(parents=True, exist_ok=True)
     shutil.copy(ROOT / "Snakefile", dest / "Snakefile")
-    for d in ("workflow", "config"):
+    for d in ("workflow", "config", "profiles"):
         shutil.copytree(ROOT / d, dest / d, ignore=shutil.ignore_patterns("__pycache__"))
     return dest
 
@@ -271,7 +272,8 @@ def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
     figures = yaml.safe_load((ROOT / "workflow" / "data" / "figures.yaml").read_text())
     run = base["run"]
     members = {n: base["scenes"][n]["seeds"] for n in run}
-    assert set(members.values()) == {8}
+    seeds = members["paper_mu0"]
+    assert set(members.values()) == {seeds} and seeds >= 8
     sweeps = [base["sweeps"][k] for k in base["run_sweeps"]]
     n_cases = sum(len(s["friction"]) * len(s["count"]) * len(s["seeds"]) for s in sweeps)
     # a sweep case of the base count whose friction and seed are a paper scene's member is
@@ -279,7 +281,7 @@ def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
     frictions = {base["scenes"][n]["scene"]["contact"]["friction"] for n in run}
     count = base["base"]["particles"]["count"]
     shared = sum(1 for s in sweeps for mu in s["friction"] for n in s["count"]
-                 for sd in s["seeds"] if n == count and mu in frictions and 1 <= sd <= 8)
+                 for sd in s["seeds"] if n == count and mu in frictions and 1 <= sd <= seeds)
     assert shared == 6
     sens = base["studies"]["sensitivity"]
     runs = len(run) * sens["seeds"]
