@@ -52,15 +52,21 @@ _requested = None
 _cores = None
 
 
+def _count(n, what):
+    """``n`` as an int >= 1, or None; a ``ValueError`` naming ``what`` otherwise."""
+    if n is None:
+        return None
+    n = int(n)
+    if n < 1:
+        raise ValueError(f"{what} {n} is not allowed: it must be an integer >= 1")
+    return n
+
+
 def set_threads(n):
     """Use ``n`` threads (an int >= 1) in the kernels from now on; ``None`` goes back to the
     environment's choice. Returns the count in effect."""
     global _requested
-    if n is not None:
-        n = int(n)
-        if n < 1:
-            raise ValueError(f"thread count {n} is not allowed: it must be an integer >= 1")
-    _requested = n
+    _requested = _count(n, "thread count")
     return threads()
 
 
@@ -69,11 +75,7 @@ def set_cores(n):
     result does not change: it is set by the block count (:func:`threads`) alone, and blocks
     beyond the cores queue. Returns the cap in effect."""
     global _cores
-    if n is not None:
-        n = int(n)
-        if n < 1:
-            raise ValueError(f"core count {n} is not allowed: it must be an integer >= 1")
-    _cores = n
+    _cores = _count(n, "core count")
     return _cores
 
 
