@@ -386,6 +386,18 @@ def _members(p, name, scene, count):
         p.members[name][seed] = key
 
 
+def _variant_members(p, study, label, name, varied, seeds, tag=None):
+    """Add to ``p.scenes`` the members of ``varied`` (variant ``label`` of scene ``name`` in
+    ``studies.<study>``) for ``seeds``, each ``studies/<study>/<label>/<name>/s<seed>`` and
+    named ``<name>_<tag>_s<seed>`` (``tag`` defaults to ``label``); returns ``{seed: key}``."""
+    out = {}
+    for seed in seeds:
+        key = f"studies/{study}/{label}/{name}/s{seed}"
+        p.scenes[key] = _reseeded(varied, seed, f"{name}_{tag or label}_s{seed}")
+        out[seed] = key
+    return out
+
+
 def _study_spec(p, config, study):
     """``(spec, scene names)`` of ``studies.<study>``, its ``scenes`` (null: the table's)
     checked; ``(None, None)`` when the studies or the study are off."""
@@ -428,11 +440,7 @@ def _sensitivity(p, config):
             seeds = list(p.members[name])[:spec["seeds"]]
             varied = _scene(f"studies.sensitivity.variants ({v}).scene", overrides,
                             p.scenes[name])
-            study.members[v][name] = {}
-            for seed in seeds:
-                key = f"studies/sensitivity/{v}/{name}/s{seed}"
-                p.scenes[key] = _reseeded(varied, seed, f"{name}_{v}_s{seed}")
-                study.members[v][name][seed] = key
+            study.members[v][name] = _variant_members(p, "sensitivity", v, name, varied, seeds)
     return study
 
 
@@ -452,11 +460,8 @@ def _engines(p, config):
         for name in names:
             first = p.scenes[name].particles.seed
             varied = _scene(f"studies.engines ({label})", overrides, p.scenes[name])
-            study.members[label][name] = {}
-            for seed in range(first, first + study.seeds):
-                key = f"studies/engines/{label}/{name}/s{seed}"
-                p.scenes[key] = _reseeded(varied, seed, f"{name}_{label}_s{seed}")
-                study.members[label][name][seed] = key
+            study.members[label][name] = _variant_members(
+                p, "engines", label, name, varied, range(first, first + study.seeds))
     return study
 
 
@@ -488,11 +493,8 @@ def _wall_share(p, config):
         for name in names:
             varied = _scene(f"studies.wall_share.variants.{v}",
                             {"contact": {"tangential": law}}, p.scenes[name])
-            study.members[v][name] = {}
-            for seed in study.members[WALL_SHARE_REFERENCE][name]:
-                key = f"studies/wall_share/{v}/{name}/s{seed}"
-                p.scenes[key] = _reseeded(varied, seed, f"{name}_{v}_s{seed}")
-                study.members[v][name][seed] = key
+            study.members[v][name] = _variant_members(
+                p, "wall_share", v, name, varied, study.members[WALL_SHARE_REFERENCE][name])
     return study
 
 
@@ -551,11 +553,9 @@ def _box_fit(p, config):
             varied = _scene(f"{key}.boxes[{k}]", {"box": {"upper": [x0 + lx, y0 + ly, z1]}},
                             p.scenes[name])
             seed0 = p.scenes[name].particles.seed
-            study.members[label][name] = {}
-            for seed in range(seed0, seed0 + study.seeds):
-                member = f"studies/box_fit/{label}/{name}/s{seed}"
-                p.scenes[member] = _reseeded(varied, seed, f"{name}_box{label}_s{seed}")
-                study.members[label][name][seed] = member
+            study.members[label][name] = _variant_members(
+                p, "box_fit", label, name, varied, range(seed0, seed0 + study.seeds),
+                tag=f"box{label}")
     return study
 
 
