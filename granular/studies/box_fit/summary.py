@@ -31,7 +31,7 @@ import xarray as xr
 from scipy import optimize, stats
 
 from ...analysis.quantities import QUANTITIES
-from ...io.variables import variable, variables
+from ...io.variables import variables
 
 COEFFICIENTS = ("intercept", "ln_area", "ln_aspect")
 """The model's terms: 1, x = ln(A/A_0), y = ln(a/a_0)."""
@@ -230,39 +230,22 @@ def box_fit_dataset(values, boxes, today, paper, fitted):
             with np.errstate(invalid="ignore", divide="ignore"):
                 corr[i] = np.corrcoef(res[:, good])
     data = {q.name: grids[q.name] for q in QUANTITIES}
+    data.update(
+        box_lx=np.array([boxes[b][0] for b in names], float),
+        box_ly=np.array([boxes[b][1] for b in names], float),
+        box_area=geo[:, 0], box_aspect=geo[:, 1],
+        box_today=np.array([b == today for b in names], int), paper=p,
+        coefficient_value=coef, coefficient_cov=ccov, member_spread=sigma, model_dof=mdof,
+        lack_of_fit=lof, lack_of_fit_dof=lof_dof, prediction=pred, prediction_se=pred_se,
+        spread_at=s_at, residual=resid, fit_theta=theta, fit_cov=c,
+        chi2_min=fit["chi2"], chi2_today=fit["chi2_today"], delta_chi2=fit["delta_chi2"],
+        fit_dof=fit["dof"], p_value=fit["p_value"], scale_factor=scale,
+        fitted_area=area, fitted_area_se=area * np.sqrt(c[0, 0]),
+        fitted_aspect=aspect, fitted_aspect_se=aspect * np.sqrt(c[1, 1]),
+        fitted_lx=lx, fitted_lx_se=lx * se_lnlx, fitted_ly=ly, fitted_ly_se=ly * se_lnly,
+        inside_grid=int(inside), clear=int(clear), today_area=area0, today_aspect=aspect0,
+        verdict_reasons="; ".join(reasons), chi2_map=chi2_map, residual_correlation=corr)
     ds = xr.Dataset(variables("box_fit", data))
-    var = lambda name, d: variable(name, d, dataset="box_fit")        # noqa: E731
-    ds["box_lx"] = var("box_lx", np.array([boxes[b][0] for b in names], float))
-    ds["box_ly"] = var("box_ly", np.array([boxes[b][1] for b in names], float))
-    ds["box_area"], ds["box_aspect"] = var("box_area", geo[:, 0]), var("box_aspect", geo[:, 1])
-    ds["box_today"] = var("box_today", np.array([b == today for b in names], int))
-    ds["paper"] = var("paper", p)
-    ds["coefficient_value"] = var("coefficient_value", coef)
-    ds["coefficient_cov"] = var("coefficient_cov", ccov)
-    ds["member_spread"] = var("member_spread", sigma)
-    ds["model_dof"] = var("model_dof", mdof)
-    ds["lack_of_fit"] = var("lack_of_fit", lof)
-    ds["lack_of_fit_dof"] = var("lack_of_fit_dof", lof_dof)
-    ds["prediction"] = var("prediction", pred)
-    ds["prediction_se"] = var("prediction_se", pred_se)
-    ds["spread_at"] = var("spread_at", s_at)
-    ds["residual"] = var("residual", resid)
-    ds["fit_theta"] = var("fit_theta", theta)
-    ds["fit_cov"] = var("fit_cov", c)
-    for name, value in (("chi2_min", fit["chi2"]), ("chi2_today", fit["chi2_today"]),
-                        ("delta_chi2", fit["delta_chi2"]), ("fit_dof", fit["dof"]),
-                        ("p_value", fit["p_value"]), ("scale_factor", scale),
-                        ("fitted_area", area), ("fitted_area_se", area * np.sqrt(c[0, 0])),
-                        ("fitted_aspect", aspect),
-                        ("fitted_aspect_se", aspect * np.sqrt(c[1, 1])),
-                        ("fitted_lx", lx), ("fitted_lx_se", lx * se_lnlx),
-                        ("fitted_ly", ly), ("fitted_ly_se", ly * se_lnly),
-                        ("inside_grid", int(inside)), ("clear", int(clear)),
-                        ("today_area", area0), ("today_aspect", aspect0)):
-        ds[name] = var(name, value)
-    ds["verdict_reasons"] = var("verdict_reasons", "; ".join(reasons))
-    ds["chi2_map"] = var("chi2_map", chi2_map)
-    ds["residual_correlation"] = var("residual_correlation", corr)
     ds.attrs.update(delta_chi2_clear=DELTA_CHI2_CLEAR, p_consistent=P_CONSISTENT)
     return ds.assign_coords(variables("box_fit", {
         "box": np.array(names, dtype=object), "scene": np.array(scenes, dtype=object),
