@@ -4,6 +4,8 @@ two and the chance that one Gaussian gives a gap as large between its groups.
 Units: the values' own (the split is scale-free); chances 1.
 """
 
+from functools import lru_cache
+
 import numpy as np
 
 DRAWS = 20000
@@ -40,6 +42,12 @@ def gap_p_value(gap, n, draws=DRAWS, seed=0):
     scale-free, so the standard normal serves); NaN where the gap is NaN."""
     if not np.isfinite(gap) or n < 3:
         return np.nan
+    return float((_null_gaps(n, draws, seed) >= gap).mean())
+
+
+@lru_cache(maxsize=16)
+def _null_gaps(n, draws, seed):
+    """The :func:`split` gaps of ``draws`` samples of ``n`` standard normal values (kept: the
+    chances of an ensemble's several stresses share one ``n``)."""
     rng = np.random.default_rng(seed)
-    gaps = np.array([split(rng.standard_normal(n))[1] for _ in range(draws)])
-    return float((gaps >= gap).mean())
+    return np.array([split(rng.standard_normal(n))[1] for _ in range(draws)])
