@@ -110,8 +110,7 @@ def main():
             folders = []
             for k, tree in enumerate(args.folders):
                 out = os.path.join(os.path.abspath(args.keep or tmp), f"run{k}")
-                wall, cpu = run_workflow(tree, out, [os.path.abspath(c) if os.path.isabs(c)
-                                                     else c for c in args.configfile])
+                wall, cpu = run_workflow(tree, out, args.configfile)  # relative: to the tree
                 walls.append(wall)
                 cpus.append(cpu)
                 folders.append(out)
