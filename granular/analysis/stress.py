@@ -48,18 +48,29 @@ def box_volume(state):
 
 def particle_moments(state):
     """Per-particle sums ``s_p = sum_c F^c (x) l^c`` (N m), shape (N, 3, 3), index order
-    (force, lever) as Eq. 1."""
+    (force, lever) as Eq. 1: a pair's term on its first particle, then every pair's on its
+    second, each particle's terms added in that order."""
     pos = np.asarray(state["position"])
     first = np.asarray(state["contact_first"], dtype=np.int64)
     second = np.asarray(state["contact_second"], dtype=np.int64)
     f = np.asarray(state["contact_force"], dtype=float).reshape(-1, 3)
     c = np.asarray(state["contact_point"], dtype=float).reshape(-1, 3)
-    s = np.zeros((len(pos), 3, 3))
-    np.add.at(s, first, f[:, :, None] * (c - pos[first])[:, None, :])
     pair = second >= 0
     j = second[pair]
-    np.add.at(s, j, -f[pair][:, :, None] * (c[pair] - pos[j])[:, None, :])
-    return s
+    force = np.concatenate([f, -f[pair]])                        # on the particle
+    lever = np.concatenate([c - pos[first], c[pair] - pos[j]])   # from its centre
+    # the nine components column by column: numpy's broadcast of (M, 3, 1) by (M, 1, 3)
+    # runs an inner loop of three, ten times slower than nine products of M
+    terms = np.stack([force[:, a] * lever[:, b] for a in range(3) for b in range(3)])
+    return scatter_add(np.concatenate([first, j]), terms, len(pos)).reshape(-1, 3, 3)
+
+
+def scatter_add(index, columns, n):
+    """``out[index[k], q] += columns[q, k]`` over k in order into zeros, shape (n, Q):
+    ``np.add.at``'s sums bit for bit (each row's terms added one by one in the same order),
+    by one ``np.bincount`` a column, some fifty times faster (Eq. 1 is taken at every sample
+    of a run)."""
+    return np.stack([np.bincount(index, weights=col, minlength=n) for col in columns], axis=1)
 
 
 def eq1(state, volume=None):

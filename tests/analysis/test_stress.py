@@ -211,3 +211,31 @@ def test_lateral_wall_pressure_by_height():
     }
     np.testing.assert_allclose(stress.lateral_wall_pressure(state, [0.0, 0.5, 1.0]),
                                [10 / 6 / 0.5, 4 / 6 / 0.5])
+
+
+def test_particle_moments_add_each_particles_terms_in_contact_order():
+    """s_p = sum_c F^c (x) l^c, the terms added one by one: first every row's on its first
+    particle, then every pair's on its second (-F). Written plainly, bit for bit, with a
+    particle in several rows on both sides, a wall row and a particle without contacts."""
+    rng = np.random.default_rng(3)
+    n, m = 7, 40
+    first = rng.integers(0, n - 1, m)
+    second = np.where(rng.random(m) < 0.25, -1 - rng.integers(0, 6, m), rng.integers(0, n - 1, m))
+    state = {"position": rng.normal(size=(n, 3)), "contact_first": first,
+             "contact_second": second, "contact_force": rng.normal(size=(m, 3)) * 1e3,
+             "contact_point": rng.normal(size=(m, 3))}
+    want = np.zeros((n, 3, 3))
+    pos, f, c = state["position"], state["contact_force"], state["contact_point"]
+    for k in range(m):
+        for a in range(3):
+            for b in range(3):
+                want[first[k], a, b] += f[k, a] * (c[k, b] - pos[first[k], b])
+    for k in range(m):
+        if second[k] >= 0:
+            for a in range(3):
+                for b in range(3):
+                    want[second[k], a, b] += -f[k, a] * (c[k, b] - pos[second[k], b])
+    got = stress.particle_moments(state)
+    assert got.shape == (n, 3, 3)
+    assert got.tobytes() == want.tobytes()
+    assert not got[n - 1].any()
