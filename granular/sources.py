@@ -105,11 +105,12 @@ def signature(root):
                  for p in sorted(Path(root).rglob("*.py")) for st in (p.stat(),))
 
 
-def digest(root):
+def digest(root, sources=None):
     """16 hex digits of the SHA-256 of every source (``*.py``) under ``root``: paths and
-    contents. Read once a process while the sources stay as they are (:func:`signature`):
-    the kernels' cache key and the code fingerprints both ask for it."""
-    return _digest(str(root), signature(root))
+    contents. Read once a process while the sources stay as they are (:func:`signature`,
+    or ``sources``, the signature the caller took): the kernels' cache key and the code
+    fingerprints both ask for it."""
+    return _digest(str(root), sources or signature(root))
 
 
 @lru_cache(maxsize=8)

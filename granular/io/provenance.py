@@ -48,9 +48,10 @@ class Code(NamedTuple):
     commit: object
 
 
-def code(key, entries, root=PACKAGE):
-    """The :class:`Code` named ``key`` of the entry points ``entries``."""
-    return Code(key, fingerprint(*entries, root=root), commit(root))
+def code(key, entries, root=PACKAGE, sources=None):
+    """The :class:`Code` named ``key`` of the entry points ``entries`` (``sources``: the
+    tree's :func:`granular.sources.signature`, when the caller took it already)."""
+    return Code(key, fingerprint(*entries, root=root, sources=sources), commit(root))
 
 
 class _Module:
@@ -165,15 +166,17 @@ def units(*entries, root=PACKAGE):
                   and modules[u[0]].fingerprinted)
 
 
-def fingerprint(*entries, root=PACKAGE):
+def fingerprint(*entries, root=PACKAGE, sources=None):
     """16 hex digits of the SHA-256 of the definitions the entry points depend on
-    (:func:`units`), each by its syntax tree without docstrings."""
-    return _fingerprint(entries, str(root), signature(root))
+    (:func:`units`), each by its syntax tree without docstrings. ``sources``: the tree's
+    :func:`granular.sources.signature` when the caller has it (a plan takes it once for
+    all its stages, instead of a walk of the tree for each)."""
+    return _fingerprint(entries, str(root), sources or signature(root))
 
 
 @lru_cache(maxsize=256)
 def _fingerprint(entries, root, signature):
-    store = DigestStore(root, "fingerprints", digest(root))
+    store = DigestStore(root, "fingerprints", digest(root, signature))
     key = " ".join(entries)
     found = store.get(key)
     if found is None:

@@ -36,16 +36,17 @@ def scene_from_params(params, name):
     return Scene.from_mapping({**params, "name": name})
 
 
-def stage_code(key):
+def stage_code(key, sources=None):
     """The :class:`granular.io.provenance.Code` of stage ``key`` of
     :data:`granular.pipeline.registry.STAGE_CODE`, or ``figure:<function>`` (a paper figure,
-    :func:`figure_code`)."""
+    :func:`figure_code`); ``sources``: the package's :func:`granular.sources.signature`,
+    when the caller took it already."""
     if key.startswith("figure:"):
-        return figure_code(key.partition(":")[2])
-    return code(key, STAGE_CODE[key])
+        return figure_code(key.partition(":")[2], sources)
+    return code(key, STAGE_CODE[key], sources=sources)
 
 
-def figure_code(function):
+def figure_code(function, sources=None):
     """The code of the paper figure drawn by ``function`` of :mod:`granular.plots.paper`."""
     return code(f"figure:{function}", ("granular.pipeline.figures:run_figure",
-                                       f"granular.plots.paper:{function}"))
+                                       f"granular.plots.paper:{function}"), sources=sources)

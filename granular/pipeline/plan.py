@@ -34,8 +34,10 @@ import math
 import re
 from dataclasses import dataclass, field, replace
 
+from ..io.provenance import PACKAGE
 from ..model.scene import Scene, SceneError
 from ..model.sweep import case_scene, cases
+from ..sources import signature
 from .params import parameters, stage_code
 from .registry import IMPORTED_FILES, READ_STUDIES, SCENE_FILES, SIMULATION_CHAIN, STAGES
 
@@ -253,10 +255,13 @@ class Plan:
 
     def code(self, key):
         """The code fingerprint of stage ``key`` (``figure:<function>`` for a figure), once a
-        plan: the sources do not change while a workflow is planned."""
+        plan: the sources do not change while a workflow is planned, so their signature is
+        taken once for all the stages."""
         memo = ("code", key)
         if memo not in self._memo:
-            self._memo[memo] = stage_code(key).fingerprint
+            if "sources" not in self._memo:
+                self._memo["sources"] = signature(PACKAGE)
+            self._memo[memo] = stage_code(key, self._memo["sources"]).fingerprint
         return self._memo[memo]
 
     def param_names(self, stage):
