@@ -1,6 +1,7 @@
 """What a workflow job asks a cluster scheduler for (workflow/profiles/slurm): threads, memory
 (MB) and wall time (minutes), from the scene alone, before anything runs."""
 
+from dataclasses import replace
 from functools import lru_cache
 from math import ceil
 
@@ -56,14 +57,21 @@ def _representative_particles(scene):
     return position, velocity, radius, rho * sphere_volume(radius)
 
 
-@lru_cache(maxsize=4096)
 def time_step_estimate(scene):
     """The time step (s) a scene's run will take: its explicit ``dt``, or the ``auto`` one of
     :func:`granular.model.timestep.choose_dt` on :func:`_representative_particles` (the engine's
-    to within about 1 %). Kept per scene object: a plan asks it of each scene for the
-    threads, resources and priority of each of its jobs."""
+    to within about 1 %). Neither depends on a generated scene's name or seed, so an
+    ensemble's members share one estimate: a plan asks it of each member for the threads,
+    resources and priority of each of its jobs."""
     if scene.integrator.dt != "auto":
         return float(scene.integrator.dt)
+    if scene.particles.explicit is None:
+        scene = replace(scene, name="", particles=replace(scene.particles, seed=0))
+    return _auto_dt(scene)
+
+
+@lru_cache(maxsize=4096)
+def _auto_dt(scene):
     return choose_dt(scene, *_representative_particles(scene))[0]
 
 
