@@ -2,7 +2,7 @@
 
     python benchmarks/scaling.py [--counts 2000 8000 32000 128000 512000] [--threads 1 2]
                                  [--friction 0 0.3] [--particle-steps 2e7] [--steps S]
-                                 [--repeats 5]
+                                 [--repeats 5] [--order copies|layers|shuffled]
 
 For every friction, particle count and thread count, runs Gear-5 at dt = 1e-4 s from a
 settled state and prints one JSON line per case (the thread counts of a friction and
@@ -52,6 +52,10 @@ The engine runs on through the segments (a settled
 packing: the state hardly changes). Threads: ``granular.engine.parallel.set_threads`` with the
 segment's count (1 runs the serial kernels; the OpenMP pool is started first, so every
 count runs on the same layer).
+
+Order (``--order``, :func:`reorder`): the tiled state as it is (``copies``, each copy a block
+of nearby particles), in the layer order of one large generated box (``layers``), or
+shuffled (the worst case); the line's ``order`` says which.
 
 Memory, by the resident set size (the kernel's peak-RSS mark, which is what
 ``resource.getrusage(RUSAGE_SELF).ru_maxrss`` reports: ``VmHWM``, reset just before the
@@ -149,6 +153,37 @@ def tile(state, nx, ny):
     return out
 
 
+ORDERS = ("copies", "layers", "shuffled")
+
+
+def reorder(state, order, seed=0):
+    """The tiled state with its particles in ``order``: ``copies`` as :func:`tile` makes it
+    (copy after copy, each a block of nearby particles), ``layers`` sorted as one large
+    generated box holds them (in horizontal layers of one diameter, bottom up, each by y then
+    x, so a particle's partners above and below are a layer apart in memory) or ``shuffled``
+    (a random permutation, the worst case). The contacts' indices follow their particles."""
+    n = len(state["radius"])
+    pos = state["position"]
+    if order == "copies":
+        return state
+    if order == "layers":
+        d = 2.0 * float(state["radius"].max())
+        perm = np.lexsort((pos[:, 0], np.floor(pos[:, 1] / d), np.floor(pos[:, 2] / d)))
+    elif order == "shuffled":
+        perm = np.random.default_rng(seed).permutation(n)
+    else:
+        raise ValueError(f"--order {order!r}: one of {ORDERS}")
+    new_index = np.empty(n, dtype=np.int64)
+    new_index[perm] = np.arange(n)
+    out = dict(state)
+    for k in ("position", "velocity", "angular_velocity", "radius", "mass"):
+        out[k] = np.ascontiguousarray(state[k][perm])
+    second = state["contact_second"]
+    out["contact_first"] = new_index[state["contact_first"]]
+    out["contact_second"] = np.where(second >= 0, new_index[np.maximum(second, 0)], second)
+    return out
+
+
 def _status_kib(field):
     with open("/proc/self/status") as fh:
         for line in fh:
@@ -209,7 +244,7 @@ def _warm_kernels(mu):
     Engine(scene, eng.full_state()).run(5 * DT, 1.0)
 
 
-def run_case(mu, copies, thread_counts, steps, source_file):
+def run_case(mu, copies, thread_counts, steps, source_file, order="copies"):
     """One friction and particle count in this process, every thread count in turn; returns
     one JSON-able result per thread count."""
     import gc
@@ -226,7 +261,7 @@ def run_case(mu, copies, thread_counts, steps, source_file):
     with np.load(source_file, allow_pickle=False) as f:
         source = {k: f[k] for k in f.files}
     source["wall_labels"] = [str(s) for s in source["wall_labels"]]
-    state = tile(source, copies, copies)
+    state = reorder(tile(source, copies, copies), order)
     n = len(state["radius"])
     input_bytes = sum(v.nbytes for v in state.values() if isinstance(v, np.ndarray))
     gc.collect()
@@ -255,6 +290,7 @@ def run_case(mu, copies, thread_counts, steps, source_file):
     for t in thread_counts:
         seconds = min(times[t])
         out.append({"case": f"gear5-mu{mu:g}", "N": n, "copies": copies * copies,
+                    "order": order,
                     "threads": t, "numba_threads": numba.get_num_threads() if t > 1 else 1,
                     "steps": steps, "dt": DT, "seconds": round(seconds, 4),
                     "particle_steps_per_s": round(n * steps / seconds),
@@ -285,6 +321,8 @@ def main():
     ap.add_argument("--steps", type=int, default=None, help="timed steps of every case")
     ap.add_argument("--repeats", type=int, default=args_repeats,
                     help="timed segments of --steps steps each; the fastest is reported")
+    ap.add_argument("--order", choices=ORDERS, default="copies",
+                    help="the particles' order in memory (see reorder)")
     ap.add_argument("--settled-dir", default=os.path.join(ROOT, "results"))
     ap.add_argument("--case", nargs=4, metavar=("MU", "COPIES", "THREADS", "SOURCE"),
                     help=argparse.SUPPRESS)   # one case, in a child process
@@ -294,7 +332,7 @@ def main():
     if args.case:
         mu, copies, threads, source = args.case
         for line in run_case(float(mu), int(copies), [int(t) for t in threads.split(",")],
-                             args.steps, source):
+                             args.steps, source, args.order):
             print(json.dumps(line), flush=True)
         return
     with tempfile.TemporaryDirectory() as tmp, Record("scaling") as rec:
@@ -311,7 +349,7 @@ def main():
                 cmd = [sys.executable, os.path.abspath(__file__), "--case", str(mu),
                        str(COPIES[count]), ",".join(str(t) for t in args.threads), source,
                        "--particle-steps", str(args.particle_steps),
-                       "--repeats", str(args.repeats)]
+                       "--repeats", str(args.repeats), "--order", args.order]
                 if args.steps is not None:
                     cmd += ["--steps", str(args.steps)]
                 res = subprocess.run(cmd, capture_output=True, text=True)
