@@ -64,8 +64,8 @@ def test_a_change_to_a_stress_function_changes_the_stages_that_use_it(package):
     and the tables built on them change; generation and settling, which never call it, keep
     theirs, and so do the figures that do not draw from it."""
     before, figs = fingerprints(package), figure_fingerprints(package)
-    edit(package / "analysis" / "stress.py", "    s = np.zeros((len(pos), 3, 3))",
-         "    s = np.zeros((len(pos), 3, 3)) + 0.0")
+    edit(package / "analysis" / "stress.py", "    j = second[pair]\n",
+         "    j = second[pair] + 0\n")
     after = fingerprints(package)
     assert {"compact", "spheres"} <= changed(before, after)
     assert not changed(before, after) & {"generate", "settle", "trajectory", "field",
@@ -78,8 +78,7 @@ def test_comments_docstrings_and_layout_change_nothing(package):
     path = package / "analysis" / "stress.py"
     edit(path, '''    """Per-particle sums''', '''    # a comment
     """Edited docstring. Per-particle sums''')
-    edit(path, "    s = np.zeros((len(pos), 3, 3))", "    s = np.zeros(( len(pos),\n"
-                                                    "                  3, 3 ))   # layout")
+    edit(path, "    j = second[pair]\n", "    j = second[\n        pair ]   # layout\n")
     assert fingerprints(package) == before and figure_fingerprints(package) == figs
 
 
