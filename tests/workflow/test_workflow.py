@@ -212,8 +212,8 @@ def test_a_change_to_a_stress_function_reruns_the_analysis_not_the_settling(smok
     """Eq. 1's per-particle moments changed by one line: the stages that compute with them
     (compaction, spheres, field, the sweep summary, the table, the figures drawn from those)
     are planned again, generation and settling are not."""
-    env = edited_package(tmp_path, "analysis/stress.py", "    s = np.zeros((len(pos), 3, 3))",
-                         "    s = np.zeros((len(pos), 3, 3)) + 0.0")
+    env = edited_package(tmp_path, "analysis/stress.py", "    j = second[pair]\n",
+                         "    j = second[pair] + 0\n")
     out, jobs = planned(smoke_runs[0], env)
     rules = {r for r, _ in jobs}
     assert {"compact", "spheres", "field", "figure", "stress_table", "sweep_summary"} <= rules
