@@ -60,7 +60,7 @@ def particle_moments(state):
     force = np.concatenate([f, -f[pair]])                        # on the particle
     lever = np.concatenate([c - pos[first], c[pair] - pos[j]])   # from its centre
     # the nine components column by column: numpy's broadcast of (M, 3, 1) by (M, 1, 3)
-    # runs an inner loop of three, ten times slower than nine products of M
+    # runs an inner loop of three elements, nine products of M run long loops
     terms = np.stack([force[:, a] * lever[:, b] for a in range(3) for b in range(3)])
     return scatter_add(np.concatenate([first, j]), terms, len(pos)).reshape(-1, 3, 3)
 
@@ -68,8 +68,8 @@ def particle_moments(state):
 def scatter_add(index, columns, n):
     """``out[index[k], q] += columns[q, k]`` over k in order into zeros, shape (n, Q):
     ``np.add.at``'s sums bit for bit (each row's terms added one by one in the same order),
-    by one ``np.bincount`` a column, some fifty times faster (Eq. 1 is taken at every sample
-    of a run)."""
+    by one ``np.bincount`` a column, which is faster (Eq. 1 is taken at every sample of a
+    run: benchmarks/README.md, "Start-up")."""
     return np.stack([np.bincount(index, weights=col, minlength=n) for col in columns], axis=1)
 
 
