@@ -1,6 +1,7 @@
-# The default config less the studies added after 2026-12-23 (engines, structure, wall share,
-# box fit): the 269 jobs that benchmarks/job_times.py's before/after runs of the default
-# workflow compare, so that trees of either side run the same jobs.
+# The default config as it was on 2026-12-23, less the studies added after it (engines,
+# structure, wall share, box fit) and with the paper scenes' 8 seeds of that day (24 since):
+# the 269 jobs that benchmarks/job_times.py's before/after runs of the default workflow
+# compare, so that trees of either side run the same jobs.
 #   python benchmarks/job_times.py --run OLD NEW --configfile config/config.yaml \
 #       benchmarks/configs/default_269.yaml
 studies:
@@ -8,3 +9,6 @@ studies:
   structure: {enabled: false}
   wall_share: {enabled: false}
   box_fit: {enabled: false}
+scenes:
+  paper_mu0: {seeds: 8}
+  paper_mu0.3: {seeds: 8}
