@@ -88,9 +88,10 @@ class _Module:
                                      else (sub, None) if sub in modules else (i.module, i.name))
 
 
-def _modules(root):
-    """``{module name: _Module}`` of every module under the package folder ``root``."""
-    return _parsed(str(root), signature(root))
+def _modules(root, sources=None):
+    """``{module name: _Module}`` of every module under the package folder ``root``
+    (``sources``: its signature, when the caller took it)."""
+    return _parsed(str(root), sources or signature(root))
 
 
 @lru_cache(maxsize=8)
@@ -142,9 +143,10 @@ def _references(nodes, module, modules):
     return out
 
 
-def units(*entries, root=PACKAGE):
-    """The definitions the entry points depend on: sorted ``(module, name)`` pairs."""
-    modules = _modules(root)
+def units(*entries, root=PACKAGE, sources=None):
+    """The definitions the entry points depend on: sorted ``(module, name)`` pairs
+    (``sources``: the tree's signature, when the caller took it)."""
+    modules = _modules(root, sources)
     todo, seen = [], set()
     for entry in entries:
         module, _, name = entry.partition(":")
@@ -180,14 +182,14 @@ def _fingerprint(entries, root, signature):
     key = " ".join(entries)
     found = store.get(key)
     if found is None:
-        found = store.put(key, _computed(entries, root))
+        found = store.put(key, _computed(entries, root, signature))
     return found
 
 
-def _computed(entries, root):
-    modules = _modules(root)
+def _computed(entries, root, signature):
+    modules = _modules(root, signature)
     h = hashlib.sha256()
-    for module, name in units(*entries, root=Path(root)):
+    for module, name in units(*entries, root=Path(root), sources=signature):
         h.update(f"{module}:{name}\n".encode())
         h.update(_unit_hash(modules[module], name))
     return h.hexdigest()[:16]
