@@ -17,7 +17,8 @@ base:
     walls: [x_min, x_max, y_min, y_max, z_min]
 
 # Named scenes: `scene` overrides the base; `outputs` lists what the scene wants (the DAG holds
-# only the rules these need): initial, settled, compaction, spheres, field, figures, vtp;
+# only the rules these need): initial, settled, compaction, spheres, field, figures, vtp (a
+# settle generates its own particles: initial.nc is written only where it is listed);
 # `reference` names the paper's case (workflow/data/paper_values.yaml) for the tables;
 # `seeds` realisations (its own seed and the next ones) give the table its spread, the
 # figures are drawn from the first. 24, not 8: the first 8 frictionless members looked like
@@ -25,12 +26,12 @@ base:
 scenes:
   paper_mu0:
     scene: {contact: {friction: 0.0}}
-    outputs: [figures, vtp]
+    outputs: [initial, figures, vtp]
     reference: mu0
     seeds: 24
   paper_mu0.3:
     scene: {contact: {friction: 0.3}}
-    outputs: [figures, vtp]
+    outputs: [initial, figures, vtp]
     reference: mu0.3
     seeds: 24
 

@@ -16,7 +16,7 @@ scenes:
         snapshot_times: [0.2]
       compact: {duration: 0.1}
       contact: {friction: 0.0}
-    outputs: [figures, vtp]
+    outputs: [initial, figures, vtp]
     reference: mu0
     seeds: 3
   smoke_mu0.3:

@@ -19,6 +19,7 @@ class SettleResult:
     translational_energy: np.ndarray  # J at each sample, translation only
     snapshots: dict             # requested time -> (actual time, positions (N,3))
     dt: float
+    end: tuple = None           # (engine snapshot, series) to continue from, when asked
 
 
 @dataclass

@@ -52,20 +52,33 @@ class Progress:
         self._last = now
 
 
-def _resume(scene, checkpoint):
-    """``(engine, stage data)`` from a matching checkpoint, else None."""
-    saved = checkpoint.load() if checkpoint is not None else None
+def _restored(scene, saved, what):
+    """``(engine, stage data)`` from ``saved`` (``(snapshot, stage data)``), else None."""
     if saved is None:
         return None
     snap, stage = saved
     try:
         return Engine.restore(scene, snap), stage
-    except KeyError as missing:      # a checkpoint of another state layout
-        log.warning("checkpoint without %s: starting afresh", missing)
+    except KeyError as missing:      # a snapshot of another state layout
+        log.warning("%s without %s: starting afresh", what, missing)
         return None
 
 
-def settle(scene, particles=None, progress_every=5.0, checkpoint=None):
+def _resume(scene, checkpoint):
+    """``(engine, stage data)`` from a matching checkpoint, else None."""
+    return _restored(scene, checkpoint.load() if checkpoint is not None else None, "checkpoint")
+
+
+def _settle_series(times, kes, trans, snaps, n):
+    """A settling's sampled series as its checkpoint (and its end, for a continuation) holds
+    them: a dict of arrays."""
+    req = sorted(snaps)
+    return {"time": times, "ke": kes, "ke_trans": trans, "snap_req": np.array(req, float),
+            "snap_time": np.array([snaps[t][0] for t in req], float),
+            "snap_pos": np.array([snaps[t][1] for t in req], float).reshape(len(req), n, 3)}
+
+
+def settle(scene, particles=None, progress_every=5.0, checkpoint=None, start=None, keep=False):
     """Stage 1: settle under gravity until the kinetic energy (``settle.energy``: total or
     translational) stays below ``settle.kinetic_energy_threshold`` for a trailing
     ``settle.window`` (s), and not before the last requested snapshot time.
@@ -75,10 +88,18 @@ def settle(scene, particles=None, progress_every=5.0, checkpoint=None):
     Raises :class:`granular.engine.status.SettleError` (with the last state) when
     ``settle.max_time`` passes first. With a ``checkpoint`` (module docstring) the run saves
     itself periodically and resumes from a matching checkpoint.
+
+    ``start``: ``(snapshot, stage data)`` of the end of another settling of the same scene,
+    whose rule this one's stops after (:meth:`granular.model.scene.Settle.stops_after`): the
+    run continues that trajectory as from a checkpoint, and is the uninterrupted run's bit
+    for bit. ``keep``: the result's ``end`` is that pair at this run's end, for such a
+    continuation (else None).
     """
     s = scene.settle
     pending = sorted(s.snapshot_times)
     resumed = _resume(scene, checkpoint)
+    if resumed is None and start is not None:
+        resumed = _restored(scene, start, "the settling continued")
     if resumed is not None:
         eng, saved = resumed
         times, kes, trans = list(saved["time"]), list(saved["ke"]), list(saved["ke_trans"])
@@ -101,20 +122,19 @@ def settle(scene, particles=None, progress_every=5.0, checkpoint=None):
             snaps[t] = (e.time, e.particles.pos.copy())
         done = s.done(e.time, e.dt, judged)
         if not done and checkpoint is not None and checkpoint.due(e.time, e.dt):
-            req = sorted(snaps)
-            checkpoint.save(e.snapshot(), {
-                "time": times, "ke": kes, "ke_trans": trans, "snap_req": np.array(req, float),
-                "snap_time": np.array([snaps[t][0] for t in req], float),
-                "snap_pos": np.array([snaps[t][1] for t in req], float).reshape(len(req), e.n, 3)},
-                e.time)
+            checkpoint.save(e.snapshot(), _settle_series(times, kes, trans, snaps, e.n), e.time)
         return done
 
-    eng.run(0.0, s.sample_interval, on_sample, prog, end_step=int(round(s.max_time / eng.dt)))
+    # a continued run may be done where the other stopped: its uninterrupted run stops there
+    if not (start is not None and s.done(eng.time, eng.dt, judged)):
+        eng.run(0.0, s.sample_interval, on_sample, prog,
+                end_step=int(round(s.max_time / eng.dt)))
     prog.update(eng.time, eng.step, eng.ke, force=True)
     if not s.settled(judged):
         raise SettleError(not_settled(s, judged), eng.full_state())
+    end = (eng.snapshot(), _settle_series(times, kes, trans, snaps, eng.n)) if keep else None
     return SettleResult(eng.full_state(), np.array(times), np.array(kes), np.array(trans),
-                        snaps, eng.dt)
+                        snaps, eng.dt, end)
 
 
 def _translational(eng):

@@ -289,6 +289,19 @@ class Settle:
         return (time >= max(self.window, *self.snapshot_times, 0.0) - 0.5 * dt
                 and self.settled(judged))
 
+    def stops_after(self, other) -> bool:
+        """Whether, on one trajectory sampled alike, this rule is :meth:`done` nowhere
+        ``other`` is not: a lower or equal threshold, a window as long or longer, and the
+        same energy or ``other`` judging the translational part (which the total bounds).
+        So this settling stops at or after ``other``'s and can continue from its end."""
+        return (self.max_time == other.max_time
+                and self.sample_interval == other.sample_interval
+                and self.snapshot_times == other.snapshot_times
+                and self.window >= other.window
+                and self.window_samples >= other.window_samples
+                and self.kinetic_energy_threshold <= other.kinetic_energy_threshold
+                and other.energy in (self.energy, "translational"))
+
 
 @dataclass(frozen=True)
 class Compact:

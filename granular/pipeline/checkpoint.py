@@ -9,6 +9,10 @@ parameters and parents), in ``<output>.checkpoint.npz`` beside the stage's outpu
 the rule's declared outputs, so Snakemake's clean-up of a killed job's output leaves it in
 place. It is taken at sample boundaries, where the state is consistent, every
 ``checkpoint.interval`` seconds of simulated time; a stage that completes removes it.
+
+The same format keeps a settling's end for a settling that continues it
+(:func:`save_state`, :func:`load_state`): ``<settled.nc>.resume.npz``, keyed by that
+dataset's id.
 """
 
 import logging
@@ -19,6 +23,33 @@ import numpy as np
 from ..io.datasets import atomic_path
 
 log = logging.getLogger("granular")
+
+
+def save_state(path, key, snapshot, stage):
+    """Write an engine ``snapshot`` and a stage's ``stage`` data (dicts of arrays) under
+    ``key`` to ``path``, atomically."""
+    blob = {f"engine_{k}": v for k, v in snapshot.items()}
+    blob.update({f"stage_{k}": np.asarray(v) for k, v in stage.items()})
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, key=np.array(key), **blob)
+
+
+def load_state(path, key):
+    """``(snapshot, stage data)`` that :func:`save_state` wrote to ``path`` under ``key``;
+    None (logged) when the file is missing, unreadable or of another key."""
+    if not os.path.exists(path):
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except (OSError, ValueError) as exc:
+        log.warning("%s unreadable (%s): starting afresh", path, exc)
+        return None
+    if str(data.pop("key", "")) != key:
+        log.warning("%s belongs to other parameters: starting afresh", path)
+        return None
+    snap = {k[7:]: v for k, v in data.items() if k.startswith("engine_")}
+    return snap, {k[6:]: v for k, v in data.items() if k.startswith("stage_")}
 
 
 class Checkpoint:
@@ -32,19 +63,10 @@ class Checkpoint:
 
     def load(self):
         """``(snapshot, stage_data)`` of a matching checkpoint, else None."""
-        if not os.path.exists(self.path):
+        saved = load_state(self.path, self.key)
+        if saved is None:
             return None
-        try:
-            with np.load(self.path, allow_pickle=False) as z:
-                data = {k: z[k] for k in z.files}
-        except (OSError, ValueError) as exc:
-            log.warning("checkpoint %s unreadable (%s): starting afresh", self.path, exc)
-            return None
-        if str(data.pop("key", "")) != self.key:
-            log.warning("checkpoint %s belongs to other parameters: starting afresh", self.path)
-            return None
-        snap = {k[7:]: v for k, v in data.items() if k.startswith("engine_")}
-        stage = {k[6:]: v for k, v in data.items() if k.startswith("stage_")}
+        snap, stage = saved
         time = int(snap["step"]) * float(snap["dt"])
         log.info("resuming from checkpoint %s at t = %.4f s", self.path, time)
         if self.interval:
@@ -57,10 +79,7 @@ class Checkpoint:
 
     def save(self, snapshot, stage, time):
         """Write ``snapshot`` and ``stage`` (dicts of arrays) atomically, taken at ``time`` (s)."""
-        blob = {f"engine_{k}": v for k, v in snapshot.items()}
-        blob.update({f"stage_{k}": np.asarray(v) for k, v in stage.items()})
-        with atomic_path(self.path) as tmp, open(tmp, "wb") as fh:
-            np.savez(fh, key=np.array(self.key), **blob)
+        save_state(self.path, self.key, snapshot, stage)
         self._next += self.interval
         while self._next <= time:
             self._next += self.interval

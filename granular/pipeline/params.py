@@ -26,6 +26,17 @@ def parameters(scene, stage, **extra):
     return p
 
 
+STOP_RULE = ("kinetic_energy_threshold", "energy", "window")
+"""The keys of a scene's ``settle`` section that decide only when a settling stops."""
+
+
+def trajectory(params):
+    """A settle's parameters (:func:`parameters` of ``settle``) less its :data:`STOP_RULE`:
+    equal for two settlings that follow one trajectory, one stopping after the other."""
+    return {**params, "settle": {k: v for k, v in params["settle"].items()
+                                 if k not in STOP_RULE}}
+
+
 def scene_from_params(params, name):
     """The scene of a workflow rule from its ``params`` (the stage's sections, as given by
     :func:`parameters`, LAMMPS' version left out); sections a stage does not use keep their

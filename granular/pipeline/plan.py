@@ -38,7 +38,7 @@ from ..io.provenance import PACKAGE
 from ..model.scene import Scene, SceneError
 from ..model.sweep import case_scene, cases
 from ..sources import signature
-from .params import parameters, stage_code
+from .params import parameters, stage_code, trajectory
 from .registry import IMPORTED_FILES, READ_STUDIES, SCENE_FILES, SIMULATION_CHAIN, STAGES
 
 CHAIN = tuple(STAGES[k].makes for k in SIMULATION_CHAIN)
@@ -94,15 +94,24 @@ class Plan:
         while file not in self.owners and file in SCENE_FILES:
             read = STAGES[SCENE_FILES[file]].reads[0]
             file = self.config["analysis"]["spheres"]["state"] if read == "state" else read
-        if key not in self.owners[file]:
-            raise ConfigError(f"no scene {key!r} in this run's config: the scenes are "
-                              f"{', '.join(sorted(self.owners[file]))}")
-        return self.owners[file][key]
+        return self.owners[file][self.scene_key(key)]
+
+    def scene_key(self, key):
+        """``key``, refused with a :class:`ConfigError` naming it when the run has no such
+        scene (a target outside the config)."""
+        if key not in self.scenes:
+            named = sorted(k for k in self.scenes if "/" not in k)
+            tops = sorted({k.split("/")[0] + "/" for k in self.scenes if "/" in k})
+            raise ConfigError(f"no scene {key!r} in this run's config: its scenes are "
+                              f"{', '.join(named)} and {len(self.scenes) - len(named)} more "
+                              f"below {', '.join(tops)}")
+        return key
 
     def shared(self):
-        """``[(key, file, owner)]``: the files a scene takes from another's folder."""
+        """``[(key, file, owner)]``: the files a scene takes from another's folder (an
+        ``initial`` only where the scene lists it: a settle generates its particles)."""
         return [(key, file, own) for file in CHAIN for key, own in self.owners[file].items()
-                if own != key]
+                if own != key and (file != "initial" or file in self.outputs.get(key, ()))]
 
     def path(self, stage, output=None, **wildcards):
         """The path of output ``output`` (the first when None) of a job of ``stage``."""
@@ -204,10 +213,29 @@ class Plan:
         return sorted({p for stage, wc in self.jobs() if stage != "catalog"
                        for p in self.outputs_of(stage, **wc) if p.endswith(".nc")})
 
+    def continued(self, key):
+        """The scene whose settling the settle job of scene ``key`` continues
+        (:func:`_pair_settles`), or None."""
+        return self._continuations()[0].get(key)
+
+    def kept(self, key):
+        """Whether a settle job continues scene ``key``'s settling (its job keeps its end)."""
+        return key in self._continuations()[1]
+
+    def _continuations(self):
+        if "continues" not in self._memo:
+            self._memo["continues"] = ({}, set())    # while jobs() finds the settles below
+            settles = [wc["scene"] for stage, wc in self.jobs() if stage == "settle"]
+            self._memo["continues"] = _pair_settles(self, settles)
+        return self._memo["continues"]
+
     def inputs(self, stage, **wc):
         """The named inputs of a job of ``stage`` (``input: unpack(...)``): a path or a list
         of paths each."""
         s = STAGES[stage]
+        if stage == "settle":
+            before = self.continued(self.scene_key(wc["scene"]))
+            return {"continues": self.scene_file(before, "settled")} if before else {}
         if s.imports:
             spec = self.imports[wc["scene"]]
             spec = spec if stage == "import-state" else spec["series"]
@@ -233,7 +261,7 @@ class Plan:
             out = {"code": self.code(stage if stage != "figure" else
                                      "figure:" + self.figures[wc["figure"]]["function"])}
             if s.sections:
-                scene = self.scenes[wc["scene"]]
+                scene = self.scenes[self.scene_key(wc["scene"])]
                 out.update(scene=parameters(scene, stage), name=scene.name)
             out.update({k: self.setting(v) for k, v in s.settings.items()})
             if stage in _DERIVED:
@@ -667,6 +695,32 @@ def _assign_owners(p, config):
             p.owners.setdefault(file, {})[key] = first.setdefault((file, identity), key)
 
 
+def _pair_settles(p, keys):
+    """``({key: earlier}, {earlier, ...})``: for each settle of ``keys`` (scenes of this
+    engine that settle) the one whose settling it continues, and those continued. Two
+    scenes of one :func:`~granular.pipeline.params.trajectory` follow it; a settling whose
+    rule stops after another's (:meth:`granular.model.scene.Settle.stops_after`) continues
+    the latest such one, so that the trajectory they share runs once. The sensitivity
+    study's thresholds and its members' own settling are such a family."""
+    families = {}
+    for key in keys:
+        sc = p.scenes[key]
+        if key in p.imports or sc.engine.name == "lammps":
+            continue
+        alike = json.dumps(trajectory(parameters(sc, "settle")), sort_keys=True, default=str)
+        families.setdefault(alike, []).append(key)
+    continues = {}
+    for family in families.values():
+        rules = {k: p.scenes[k].settle for k in family}
+        for key in family:
+            before = [k for k in family if k != key and rules[key].stops_after(rules[k])]
+            latest = [k for k in before
+                      if not any(o != k and rules[o].stops_after(rules[k]) for o in before)]
+            if latest:
+                continues[key] = latest[0]
+    return continues, set(continues.values())
+
+
 def _flat(inputs):
     """The paths of a job's named inputs (each a path or a list of paths)."""
     for v in inputs.values():
@@ -768,6 +822,7 @@ _INPUTS = {
 """Stage -> its named inputs, for the stages whose inputs are not one scene's files."""
 
 _DERIVED = {
+    "settle": (("keep",), lambda p, scene: {"keep": p.kept(scene)}),
     "figure": (("function", "caption"), lambda p, scene, figure: {
         k: p.figures[figure][k] for k in ("function", "caption")}),
     "sweep-summary": (("coords",), lambda p, sweep: {"coords": {

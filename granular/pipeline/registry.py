@@ -96,9 +96,12 @@ def _study(key, name, entry, outputs, report=None, **kw):
 _STAGES = (
     _scene_stage("generate", (f"{_SIM}:run_generate",), "initial", _BUILD,
                  simulates=True, resources="simulation"),
+    # a settle generates its scene's particles (milliseconds) rather than reading initial.nc,
+    # which only a scene listing `initial` in its outputs has: a job fewer a scene; the plan
+    # gives it the settled state it continues, if any (Plan.continued)
     _scene_stage("settle", (f"{_SIM}:run_settle",), "settled",
                  _BUILD + ("gravity", "integrator", "settle", "guard", "engine"),
-                 reads=("initial",), simulates=True, resources="simulation"),
+                 simulates=True, resources="simulation"),
     _scene_stage("compact", (f"{_SIM}:run_compact",), "compaction",
                  ("material", "contact", "wall_material", "gravity", "integrator", "compact",
                   "guard", "engine"), reads=("settled",), simulates=True, resources="simulation"),

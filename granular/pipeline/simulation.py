@@ -14,6 +14,8 @@ module: generating particles that touch nothing needs neither
 (:func:`granular.engine.initial.contact_free_state`), and a job's start is most of its time.
 """
 
+import json
+import logging
 import os
 import shutil
 
@@ -24,11 +26,13 @@ from ..engine.status import SimulationError
 from ..io import datasets
 from ..model import generate
 from ..model.memory import check_memory
-from .checkpoint import Checkpoint
-from .params import parameters, stage_code
+from .checkpoint import Checkpoint, load_state, save_state
+from .params import STOP_RULE, parameters, scene_from_params, stage_code, trajectory
 
 __all__ = ["set_threads", "set_job_threads", "run_generate", "run_settle", "run_compact",
-           "run_trajectory"]
+           "run_trajectory", "resume_path"]
+
+log = logging.getLogger("granular")
 
 
 _JOB_THREADS = [1]
@@ -172,15 +176,54 @@ def _on_lammps(scene, stage, out, parents, fn, make):
     return did
 
 
-def run_settle(scene, out, initial=None, progress_every=5.0, launcher=None):
+def resume_path(settled):
+    """Where a settling keeps its end for the settlings that continue it (``keep``):
+    ``<settled>.resume.npz``, beside its ``settled.nc``."""
+    return os.fspath(settled) + ".resume.npz"
+
+
+def _continued_id(scene, settled):
+    """The dataset id of ``settled``, a settled state that ``scene``'s settling may continue:
+    this engine's, of ``scene``'s trajectory (:func:`granular.pipeline.params.trajectory`)
+    with a rule that ``scene``'s stops after; else a
+    :class:`~granular.io.datasets.DatasetError` saying why."""
+    ds = datasets.open_dataset(settled, ("settle",))
+    if scene.engine.name == "lammps":
+        raise datasets.DatasetError(f"{settled}: a LAMMPS settling continues no other")
+    theirs = json.loads(ds.attrs["parameters"])
+    mine = json.loads(json.dumps(parameters(scene, "settle"), default=str))
+    if trajectory(mine) != trajectory(theirs) \
+            or not scene.settle.stops_after(scene_from_params(theirs, "continued").settle):
+        raise datasets.DatasetError(
+            f"{settled}: not a settling that {scene.name!r} continues: its parameters must be "
+            f"this scene's but for settle's {', '.join(STOP_RULE)}, with a rule that this one's "
+            "stops after (granular.model.scene.Settle.stops_after)")
+    return ds.attrs["dataset_id"]
+
+
+def run_settle(scene, out, initial=None, progress_every=5.0, launcher=None, continues=None,
+               keep=False):
     """Write ``settled.nc`` from ``initial`` (a state file) or from freshly generated
     particles, resuming from ``<out>.checkpoint.npz`` when a killed run left one. A lammps
-    scene's ranks start by ``launcher`` (:func:`granular.lammps.runs.launcher_command`)."""
+    scene's ranks start by ``launcher`` (:func:`granular.lammps.runs.launcher_command`).
+
+    ``continues``: the ``settled.nc`` of another settling of this scene on this engine whose
+    rule this one's stops after (:meth:`granular.model.scene.Settle.stops_after`; the plan
+    pairs them). The run continues from that one's end, which its ``keep`` left in
+    :func:`resume_path`; without that file (or with one of another dataset) it settles from
+    the start to the same bits, only slower. Either way that file is the dataset's parent.
+    ``keep``: leave this run's end in :func:`resume_path` of ``out``."""
     check_memory(scene)                 # here, where the job runs (granular.pipeline.plan)
-    parents, particles = (), None
+    parents, particles, start = (), None, None
     if initial is not None:
         particles, pid = datasets.open_state(initial, ("generate",))
         parents = (pid,)
+    if continues is not None:
+        pid = _continued_id(scene, continues)
+        parents, start = (pid,), load_state(resume_path(continues), pid)
+        if start is not None:
+            log.info("continuing the settling of %s from t = %.4f s", continues,
+                     float(start[1]["time"][-1]))
     if scene.engine.name == "lammps":
         from ..lammps import runs as lammps_runs
         return _on_lammps(
@@ -190,13 +233,17 @@ def run_settle(scene, out, initial=None, progress_every=5.0, launcher=None):
                                                     workdir, key),
             lambda r: _lammps_written(datasets.settle_dataset(r[0]), r[1]))
     from ..engine import runs
+
+    def write(result):
+        did = datasets.write(_threads_noted(datasets.settle_dataset(result)), out, "settle",
+                             parameters(scene, "settle"), parents,
+                             title=f"{scene.name}: settled state", code=stage_code("settle"))
+        if keep:
+            save_state(resume_path(out), did, *result.end)
+        return did
     return _checkpointed(
         scene, "settle", out, parents,
-        lambda ck: runs.settle(scene, particles, progress_every, ck),
-        lambda result: datasets.write(_threads_noted(datasets.settle_dataset(result)), out,
-                                      "settle", parameters(scene, "settle"), parents,
-                                      title=f"{scene.name}: settled state",
-                                      code=stage_code("settle")))
+        lambda ck: runs.settle(scene, particles, progress_every, ck, start, keep), write)
 
 
 def run_compact(scene, settled, out, progress_every=5.0, launcher=None):

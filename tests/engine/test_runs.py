@@ -322,3 +322,51 @@ def test_vertical_strain_equals_wall_travel_over_height(scene0, settled0, tmp_pa
     assert math.isclose(strain[-1], c.velocity * c.duration / h0,
                         rel_tol=compacted_dt_tol(ds, c.duration))
     assert strain[-1] < 0                                     # compression is negative
+
+
+# ------------------------------------------------------------------ a settling continued
+
+
+def _same_settle(a, b):
+    """Two SettleResults equal bit for bit: state, series, snapshots, dt."""
+    assert a.state.keys() == b.state.keys()
+    for k in a.state:
+        np.testing.assert_array_equal(a.state[k], b.state[k], err_msg=k)
+    for k in ("time", "kinetic_energy", "translational_energy"):
+        np.testing.assert_array_equal(getattr(a, k), getattr(b, k), err_msg=k)
+    assert a.snapshots.keys() == b.snapshots.keys() and a.dt == b.dt
+    for t in a.snapshots:
+        assert a.snapshots[t][0] == b.snapshots[t][0]
+        np.testing.assert_array_equal(a.snapshots[t][1], b.snapshots[t][1])
+
+
+@pytest.mark.parametrize("friction", [0.0, 0.3])
+def test_a_settling_continued_from_an_earlier_stop_is_the_uninterrupted_one(friction):
+    """A settling whose rule stops after another's (here a lower threshold on the total
+    energy after one on the translational) continues that one's end and is the run from the
+    start bit for bit: state, energy series and snapshots."""
+    early = make_scene(friction, settle={"kinetic_energy_threshold": 1e-4,
+                                         "energy": "translational"})
+    late = make_scene(friction)
+    assert late.settle.stops_after(early.settle) and not early.settle.stops_after(late.settle)
+    first = runs.settle(early, keep=True)
+    continued = runs.settle(late, start=first.end)
+    fresh = runs.settle(late)
+    assert fresh.time[-1] > first.time[-1] + 0.1          # it did continue
+    assert first.end is not None and fresh.end is None
+    _same_settle(continued, fresh)
+
+
+def test_a_continued_settling_done_where_the_other_stopped_stops_there():
+    """A lower threshold that the other's trailing window already meets: the run from the
+    start stops where the other did, and so does the continued one (it takes no step)."""
+    early = make_scene(0.3, settle={"kinetic_energy_threshold": 1e-4, "energy": "translational"})
+    first = runs.settle(early, keep=True)
+    w = early.settle.window_samples
+    reached = max(first.translational_energy[-w - 1:])
+    late = make_scene(0.3, settle={"kinetic_energy_threshold": (reached + 1e-4) / 2,
+                                   "energy": "translational"})
+    assert late.settle.stops_after(early.settle)
+    fresh = runs.settle(late)
+    assert fresh.time[-1] == first.time[-1]
+    _same_settle(runs.settle(late, start=first.end), fresh)

@@ -477,3 +477,28 @@ def test_a_box_too_wide_for_the_cell_grid_is_a_clear_error():
     names the key instead of overflowing in math.floor."""
     with pytest.raises(ValueError, match=r"box.upper\[0\].*not a finite number of cells"):
         Scene.from_mapping({"box": {"lower": [-1.7e308, 0.0, 0.0], "upper": [1.7e308, 0.6, None]}})
+
+
+def test_a_settling_rule_stops_after_another_only_where_its_condition_implies_the_other():
+    """Lower threshold, longer window, the total energy after the translational (which it
+    bounds): stops after. A higher threshold, a shorter window, the translational after the
+    total, or another sampling, maximum time or snapshot: does not."""
+    def rule(**settle):
+        return Scene.from_mapping({"settle": settle}).settle
+    base = rule(kinetic_energy_threshold=1e-4, energy="translational", window=0.5)
+    assert base.stops_after(base)
+    for later in (rule(kinetic_energy_threshold=1e-5, energy="translational", window=0.5),
+                  rule(kinetic_energy_threshold=1e-4, energy="total", window=0.5),
+                  rule(kinetic_energy_threshold=1e-4, energy="translational", window=0.8)):
+        assert later.stops_after(base) and not base.stops_after(later)
+    assert not rule(kinetic_energy_threshold=1e-4, energy="translational",
+                    window=0.5).stops_after(rule(kinetic_energy_threshold=1e-4, energy="total",
+                                                 window=0.5))
+    for other in (rule(kinetic_energy_threshold=1e-5, energy="translational", window=0.5,
+                       max_time=20.0),
+                  rule(kinetic_energy_threshold=1e-5, energy="translational", window=0.5,
+                       sample_interval=0.02),
+                  rule(kinetic_energy_threshold=1e-5, energy="translational", window=0.5,
+                       snapshot_times=[0.5]),
+                  rule(kinetic_energy_threshold=1e-5, energy="translational", window=0.4)):
+        assert not other.stops_after(base)

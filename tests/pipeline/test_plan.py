@@ -136,7 +136,9 @@ def test_the_scene_wildcard_takes_every_scene_and_no_other_top_folder():
     for other in ("tables", "studies_x/a", "catalog", "paper_mu0x", ""):
         assert not pattern.fullmatch(other), other
     with pytest.raises(ConfigError, match="no scene 'sweeps/default/nothing'"):
-        p.inputs("settle", scene="sweeps/default/nothing")
+        p.inputs("compact", scene="sweeps/default/nothing")
+    with pytest.raises(ConfigError, match="no scene 'sweeps/default/nothing'"):
+        p.params("settle", scene="sweeps/default/nothing")
 
 
 def test_an_ensemble_is_its_scene_and_the_next_seeds():
@@ -168,9 +170,55 @@ def test_a_sweep_case_equal_to_a_member_is_made_in_the_ensemble():
     assert p.owner("sweeps/default/mu0.1_N1980_s2", "settled") == "sweeps/default/mu0.1_N1980_s2"
 
 
+def test_a_settle_reads_no_file_and_initial_nc_is_made_where_it_is_listed():
+    """A settle job generates its particles, so it reads no initial state (at most the
+    settled state it continues); the generate jobs are those of the scenes that list
+    `initial` in their outputs."""
+    cfg = copy.deepcopy(DEFAULT)
+    cfg["scenes"]["paper_mu0"]["outputs"] = ["figures"]
+    p = check(cfg)
+    jobs = p.jobs()
+    for stage, wc in jobs:
+        if stage == "settle":
+            inputs = p.inputs("settle", **wc)
+            assert set(inputs) <= {"continues"}
+            assert all(path.endswith("/settled.nc") for path in inputs.values())
+    generated = [wc["scene"] for stage, wc in jobs if stage == "generate"]
+    assert generated == ["paper_mu0.3"]
+    assert sum(stage == "settle" for stage, _ in jobs) > 100
+
+
+def test_a_settle_continues_the_latest_settling_of_its_scene_that_stops_before_it():
+    """The sensitivity study's thresholds on the translational energy, 1e-3, 1e-4, 1e-5 J,
+    follow one trajectory per member, and so does the member's own settling (1e-3 J of the
+    total energy, which bounds the translational): each continues the latest one its rule
+    stops after, whose job keeps its end. A box variant, a sweep case of another count and a
+    LAMMPS member share no trajectory."""
+    p = check(DEFAULT)
+    member = p.sensitivity.members
+    for scene in p.table:
+        for seed in range(1, p.sensitivity.seeds + 1):
+            keys = {v: member[f"settle_{v}_translational"][scene][seed]
+                    for v in ("1e-3J", "1e-4J", "1e-5J")}
+            assert p.continued(keys["1e-3J"]) is None and p.kept(keys["1e-3J"])
+            assert p.continued(keys["1e-4J"]) == keys["1e-3J"] and p.kept(keys["1e-4J"])
+            assert p.continued(keys["1e-5J"]) == keys["1e-4J"] and not p.kept(keys["1e-5J"])
+            own = p.members[scene][seed]
+            assert p.continued(own) == keys["1e-3J"] and not p.kept(own)
+            assert p.inputs("settle", scene=own) == {
+                "continues": p.scene_file(keys["1e-3J"], "settled")}
+            assert p.params("settle", scene=keys["1e-3J"])["keep"] is True
+        assert p.continued(p.members[scene][p.sensitivity.seeds + 1]) is None
+        assert p.continued(member["box_0.6x0.7"][scene][1]) is None
+    assert p.continued("sweeps/default/mu0.3_N4000_s1") is None
+    assert all(p.continued(k) is None for k in p.scenes if k.startswith("studies/engines/"))
+    assert len({wc["scene"] for stage, wc in p.jobs() if stage == "settle"
+                and p.continued(wc["scene"])}) == 6 * p.sensitivity.seeds
+
+
 def test_sensitivity_variants_run_on_the_first_seeds_and_share_what_they_can():
     """Each variant runs on the first `seeds` members of each table scene; a settling
-    variant starts from its member's generated packing, a box variant generates its own."""
+    variant generates its member's packing (the same seed), a box variant its own."""
     p = check(DEFAULT)
     study = p.sensitivity
     assert study.scenes == p.table and study.seeds == 4

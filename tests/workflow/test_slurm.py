@@ -37,7 +37,7 @@ from test_workflow import copy_workflow  # noqa: E402
 
 TARGETS = ("results/smoke/smoke_mu0/compaction.nc", "results/smoke/smoke_mu0.3/compaction.nc",
            "results/smoke/smoke_mu0.3/figures/fig4-7_reactions.png")
-EXPECTED_JOBS = {"generate": 2, "settle": 2, "compact": 2, "figure": 1}
+EXPECTED_JOBS = {"settle": 2, "compact": 2, "figure": 1}
 KILLED = ("settle", "smoke_mu0")     # the job the test kills on the cluster, once
 
 
@@ -255,8 +255,9 @@ class _Killed(Exception):
     pass
 
 
-def _leave_checkpoint(monkeypatch, scene, initial, out):
-    """Run the settling of ``scene`` from ``initial`` until its first checkpoint is written
+def _leave_checkpoint(monkeypatch, scene, out):
+    """Run the settling of ``scene`` (its particles generated, as in the workflow's job)
+    until its first checkpoint is written
     to ``<out>.checkpoint.npz``, then stop it as a kill would: no output, checkpoint kept."""
     real = checkpoint.Checkpoint.save
 
@@ -266,7 +267,7 @@ def _leave_checkpoint(monkeypatch, scene, initial, out):
     with monkeypatch.context() as m:
         m.setattr(checkpoint.Checkpoint, "save", save)
         with pytest.raises(_Killed):
-            simulation.run_settle(scene, out, initial=initial)
+            simulation.run_settle(scene, out)
     assert Path(f"{out}.checkpoint.npz").exists() and not Path(out).exists()
 
 
@@ -292,13 +293,11 @@ def test_workflow_on_slurm_matches_a_local_run(cluster, tmp_path, monkeypatch):
     _snakemake(local, *TARGETS, "-c", "2", *config)
     local_wall = time.time() - t0
 
-    # an earlier attempt killed after its first checkpoint (generate's output is bit for bit
-    # the same in both runs, so the local initial state stands for the cluster's)
+    # an earlier attempt killed after its first checkpoint
     rule, key = KILLED
-    initial = local / f"results/smoke/{key}/initial.nc"
     out = slurm / f"results/smoke/{key}/settled.nc"
     out.parent.mkdir(parents=True)
-    _leave_checkpoint(monkeypatch, _workflow_scene(slurm, key, rule), initial, out)
+    _leave_checkpoint(monkeypatch, _workflow_scene(slurm, key, rule), out)
 
     args = [*TARGETS, "--workflow-profile", "workflow/profiles/slurm", *config, "--jobs", "4",
             # no slurmdbd here: squeue reports job states (MinJobAge = 300 s); poll fast
@@ -354,7 +353,7 @@ def test_workflow_on_slurm_matches_a_local_run(cluster, tmp_path, monkeypatch):
     # the same data as the local run
     a, b = local / "results", slurm / "results"
     files = sorted(p.relative_to(a) for p in a.rglob("*.nc"))
-    assert files == sorted(p.relative_to(b) for p in b.rglob("*.nc")) and len(files) == 6
+    assert files == sorted(p.relative_to(b) for p in b.rglob("*.nc")) and len(files) == 4
     for rel in files:
         with xr.open_dataset(a / rel) as x, xr.open_dataset(b / rel) as y:
             xr.testing.assert_equal(x, y)        # values, dims, coordinates

@@ -261,11 +261,11 @@ def test_changing_one_compaction_parameter_reruns_only_compaction_and_after(smok
 
 
 def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
-    """The default config's DAG: one generate/settle/compact per distinct scene (each paper
-    scene's ensemble, the sweep cases that are not one of its members, the sensitivity
-    variants, the box fit's boxes that are not the scenes' or a sensitivity variant's; a
-    settling variant shares its members' generation), the analysis and the
-    figures of each paper scene, one summary and figure job per sweep."""
+    """The default config's DAG: one settle/compact per distinct scene (each paper scene's
+    ensemble, the sweep cases that are not one of its members, the sensitivity variants,
+    the box fit's boxes that are not the scenes' or a sensitivity variant's), a generate
+    only for the scenes that list `initial` (a settle generates its particles), the
+    analysis and the figures of each paper scene, one summary and figure job per sweep."""
     wd = copy_workflow(tmp_path)
     base, _ = smoke_config()
     counts = job_counts(wd)
@@ -287,7 +287,6 @@ def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
     runs = len(run) * sens["seeds"]
     kinds = [set(v["scene"]) for v in sens["variants"]]
     assert all(k in ({"box"}, {"settle"}) for k in kinds)
-    regenerated = sum(k == {"box"} for k in kinds) * runs      # a new box, a new packing
     resettled = len(kinds) * runs
     # the engines study: each engine settles and compacts the first seeds of each table
     # scene, from their members' grids (Verlet: nothing else to share)
@@ -312,7 +311,7 @@ def test_dry_run_of_default_config_lists_expected_jobs(tmp_path):
     assert len(new_boxes) == 4
     box_runs = len(new_boxes) * len(run) * fit["seeds"]
     made = sum(members.values()) + n_cases - shared + box_runs
-    expected = {"generate": made + regenerated + wall_runs,
+    expected = {"generate": sum("initial" in base["scenes"][n]["outputs"] for n in run),
                 "settle": made + resettled + engine_runs + wall_runs,
                 "compact": made + resettled + engine_runs + wall_runs, "spheres": len(run),
                 "field": len(run),
@@ -352,7 +351,7 @@ def test_scene_outputs_limit_the_dag(tmp_path):
            "run": ["only"], "run_sweeps": [], "studies": {"enabled": False}}
     (wd / "config" / "only.yaml").write_text(yaml.safe_dump(cfg))
     counts = job_counts(wd, "--configfile", "config/only.yaml")
-    assert counts == {"generate": 1, "settle": 1, "compact": 1, "catalog": 1, "all": 1}
+    assert counts == {"settle": 1, "compact": 1, "catalog": 1, "all": 1}
 
 
 @pytest.mark.parametrize("override, key", [

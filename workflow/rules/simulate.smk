@@ -1,4 +1,6 @@
-# generate -> settle -> compact, one dataset each under results/{scene}/.
+# settle -> compact, one dataset each under results/{scene}/. A settle generates its particles
+# (generate writes initial.nc only for a scene that lists `initial` in its outputs), or continues
+# the settling of a scene that differs only in stopping earlier (granular.pipeline.plan).
 
 
 rule generate:

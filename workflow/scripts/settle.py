@@ -7,5 +7,5 @@ from granular.pipeline.params import scene_from_params
 
 scene = scene_from_params(snakemake.params.scene, snakemake.params.name)
 simulation.set_job_threads(scene, "settle", snakemake.threads)
-simulation.run_settle(scene, snakemake.output[0], initial=snakemake.input[0],
-                      launcher=snakemake.resources.get("mpi"))
+simulation.run_settle(scene, snakemake.output[0], launcher=snakemake.resources.get("mpi"),
+                      continues=snakemake.input.get("continues"), keep=snakemake.params.keep)
